@@ -1,0 +1,59 @@
+#!/usr/bin/env python3
+"""One-command front door for ahv (stdlib only, so it runs on a fresh machine with Python >= 3.11).
+
+    python dev.py run    # create .venv, install ahv, run the main job
+    python dev.py test   # create .venv, install ahv[test], run ruff and the whole test suite
+
+Both are idempotent: the virtual environment in ``.venv`` is created once and reused; pip skips what is
+already installed. Extra arguments after ``run`` go to the ``ahv`` command; after ``test``, to pytest.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import venv
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+VENV = ROOT / ".venv"
+BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
+PY = BIN / ("python.exe" if os.name == "nt" else "python")
+
+# The main job until `ahv reproduce` lands: the free stream at the paper's Mach 8 / 26 km condition.
+MAIN_JOB = ["atmosphere", "--altitude-m", "26000"]
+
+
+def sh(*cmd: str | Path) -> None:
+    print("+", " ".join(str(c) for c in cmd), flush=True)
+    rc = subprocess.call([str(c) for c in cmd], cwd=ROOT)
+    if rc != 0:
+        sys.exit(rc)
+
+
+def ensure_env(extra: str) -> None:
+    if sys.version_info < (3, 11):
+        sys.exit(f"ahv needs Python >= 3.11, this is {sys.version.split()[0]}")
+    if not PY.exists():
+        print(f"creating virtual environment in {VENV}", flush=True)
+        venv.EnvBuilder(with_pip=True).create(VENV)
+    spec = f".[{extra}]" if extra else "."
+    sh(PY, "-m", "pip", "install", "--disable-pip-version-check", "-q", "-e", spec)
+
+
+def main(argv: list[str]) -> None:
+    if not argv or argv[0] not in {"run", "test"}:
+        sys.exit(__doc__)
+    task, rest = argv[0], argv[1:]
+    if task == "run":
+        ensure_env("")
+        sh(BIN / "ahv", *(rest or MAIN_JOB))
+    else:
+        ensure_env("test")
+        sh(PY, "-m", "ruff", "check", "src", "tests", "benchmarks", "dev.py")
+        sh(PY, "-m", "pytest", *rest)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

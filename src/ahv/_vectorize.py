@@ -1,0 +1,67 @@
+"""Turn an njit scalar kernel into a compiled array loop, so each physical relation is written once.
+
+A scalar kernel has the signature ``kernel(x0, ..., x{n_in-1}, *params) -> (r0, ..., r{n_out-1}, status)``.
+:func:`array_loop` generates (once per kernel, compiled lazily on first call) an njit loop that applies the
+kernel element-wise over flat float64 arrays. :func:`apply` broadcasts the inputs, runs the loop, and
+returns float results for scalar inputs and arrays otherwise, together with the status array, so the
+vectorised and kernel paths are the same machine code and agree exactly.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import cache
+
+import numba
+import numpy as np
+
+
+@cache
+def array_loop(kernel: Callable, n_in: int, n_out: int, n_params: int) -> Callable:
+    """Return an njit loop ``loop(x0..x{n_in-1}, p0..p{n_params-1}, out, status)`` over ``kernel``.
+
+    ``out`` has shape ``(n_out, n)`` and ``status`` shape ``(n,)``. The loop is generated as source
+    because numba needs the tuple indices to be literal.
+    """
+    xs = [f"x{j}" for j in range(n_in)]
+    ps = [f"p{j}" for j in range(n_params)]
+    args = ", ".join(xs + ps + ["out", "status"])
+    call = ", ".join([f"{x}[i]" for x in xs] + ps)
+    body = "\n".join(f"        out[{j}, i] = r[{j}]" for j in range(n_out))
+    src = (
+        f"def loop({args}):\n"
+        f"    for i in range(x0.size):\n"
+        f"        r = kernel({call})\n"
+        f"{body}\n"
+        f"        status[i] = r[{n_out}]\n"
+    )
+    namespace: dict = {"kernel": kernel}
+    exec(src, namespace)  # noqa: S102 - generated from integers only
+    return numba.njit(namespace["loop"])
+
+
+def apply(
+    kernel: Callable, inputs: tuple, params: tuple, n_out: int
+) -> tuple[tuple[float | np.ndarray, ...], np.ndarray, tuple[np.ndarray, ...]]:
+    """Evaluate ``kernel`` element-wise over broadcast ``inputs``.
+
+    Returns
+    -------
+    results : tuple
+        ``n_out`` results, Python floats if every input is a scalar, else arrays of the broadcast shape.
+    status : ndarray of int64
+        Kernel status per element (broadcast shape).
+    arrays : tuple of ndarray
+        The broadcast inputs (for error messages).
+    """
+    arrays = np.broadcast_arrays(*(np.asarray(x, dtype=np.float64) for x in inputs))
+    shape = arrays[0].shape
+    flat = [np.ascontiguousarray(a).ravel() for a in arrays]
+    out = np.empty((n_out, flat[0].size))
+    status = np.empty(flat[0].size, dtype=np.int64)
+    array_loop(kernel, len(inputs), n_out, len(params))(*flat, *params, out, status)
+    if shape == ():
+        results = tuple(float(v) for v in out[:, 0])
+    else:
+        results = tuple(out[j].reshape(shape) for j in range(n_out))
+    return results, status.reshape(shape), tuple(arrays)
