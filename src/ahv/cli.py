@@ -84,3 +84,38 @@ def main() -> None:
     except KeyboardInterrupt:
         typer.echo("ahv: interrupted", err=True)
         sys.exit(130)
+
+
+@command
+def atmosphere(
+    altitude_m: Annotated[float, typer.Option(help="Geometric altitude [m], -5000 to 86000.")],
+    mach: Annotated[
+        float | None, typer.Option(help="Flight Mach number: adds the free-stream velocity and loads.")
+    ] = None,
+    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """US Standard Atmosphere 1976 at ALTITUDE_M (and the free stream at MACH)."""
+    from ahv.atmosphere import us1976
+
+    s = us1976(altitude_m)
+    data: dict[str, Any] = {
+        "altitude_m": altitude_m,
+        "geopotential_altitude_m": s.geopotential_altitude,
+        "temperature_K": s.temperature,
+        "pressure_Pa": s.pressure,
+        "density_kg_m3": s.density,
+        "speed_of_sound_m_s": s.speed_of_sound,
+    }
+    if mach is not None:
+        from ahv.gasdynamics import isentropic
+
+        ratios = isentropic(mach)
+        velocity = mach * s.speed_of_sound
+        data |= {
+            "mach": mach,
+            "velocity_m_s": velocity,
+            "dynamic_pressure_Pa": 0.5 * s.density * velocity**2,
+            "total_temperature_K": s.temperature / ratios.temperature_ratio,
+            "total_pressure_Pa": s.pressure / ratios.pressure_ratio,
+        }
+    emit(data, json_out, title=f"US-1976 atmosphere at {altitude_m:g} m geometric")

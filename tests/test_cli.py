@@ -1,0 +1,70 @@
+"""The ``ahv`` command line, run as a real subprocess (exit codes, stdout/stderr separation)."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+import ahv
+from ahv.atmosphere import us1976
+
+
+def run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "ahv", *args], capture_output=True, text=True, timeout=120)
+
+
+def test_version():
+    r = run("--version")
+    assert r.returncode == 0
+    assert r.stdout.strip() == f"ahv {ahv.__version__}"
+
+
+def test_atmosphere_json_has_unit_named_keys_and_values():
+    r = run("atmosphere", "--altitude-m", "26000", "--json")
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)  # stdout is exactly one JSON object
+    s = us1976(26000.0)
+    assert data["temperature_K"] == s.temperature
+    assert data["pressure_Pa"] == s.pressure
+    assert data["density_kg_m3"] == s.density
+    assert data["speed_of_sound_m_s"] == s.speed_of_sound
+    assert data["geopotential_altitude_m"] == s.geopotential_altitude
+    # MODEL_NOTES §12 free stream at 26 km geometric: T = 222.544 K, p = 2188.37 Pa.
+    assert data["temperature_K"] == pytest.approx(222.544, abs=5e-4)
+    assert data["pressure_Pa"] == pytest.approx(2188.37, abs=1e-2)
+
+
+def test_atmosphere_free_stream_at_mach_8():
+    r = run("atmosphere", "--altitude-m", "26000", "--mach", "8", "--json")
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    # MODEL_NOTES §12: V(M8) = 2392.45 m/s, q = 98 039 Pa, T_t = 3071.1 K (perfect gas, gamma = 1.4).
+    assert data["velocity_m_s"] == pytest.approx(2392.45, rel=1e-5)
+    assert data["dynamic_pressure_Pa"] == pytest.approx(98_039, rel=1e-4)
+    assert data["total_temperature_K"] == pytest.approx(3071.1, rel=1e-4)
+
+
+def test_atmosphere_human_output():
+    r = run("atmosphere", "--altitude-m", "26000")
+    assert r.returncode == 0
+    assert "temperature_K" in r.stdout and "222.544" in r.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (("--altitude-m", "90000"), "altitude_m=90000.0 is above the US-1976 model range [-5000, 86000] m"),
+        (("--altitude-m", "nan", "--json"), "altitude_m=nan must be finite"),
+        (("--altitude-m", "26000", "--mach", "-1"), "mach=-1"),
+    ],
+)
+def test_atmosphere_errors_are_one_line_without_traceback(args, needle):
+    r = run("atmosphere", *args)
+    assert r.returncode == 2
+    assert r.stdout == ""
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert lines[0].startswith("ahv: error: ")
+    assert needle in lines[0]
+    assert "Traceback" not in r.stderr
