@@ -1,0 +1,554 @@
+"""The assembled first-principles force model: (h, V, alpha, eta_f, eta_a, delta_e, Phi) -> forces.
+
+Outputs: lift L, drag D, pitching moment M_y, thrust T and the generalised forces N_f, N_a.
+
+One compiled kernel, :func:`forces_kernel`, evaluates MODEL_NOTES §7 steps 1-10 on a flat parameter vector
+built once by :func:`pack_parameters` from a :class:`~ahv.vehicle.Vehicle` and :class:`ForceOptions`.
+The Python wrapper :func:`evaluate_forces` validates inputs, raises named errors and returns a
+:class:`Forces` record with optional diagnostics. There is no second NumPy copy of the physics.
+
+Axes and signs (MODEL_NOTES §1.1, §2.4): nose origin, x aft, z up; relative wind (cos alpha, sin alpha).
+Outputs follow the paper's EOM (Eq. 1, 2, 33): T along the body axis (forward +); L, D in wind axes from
+every non-axial-thrust force, including the engine's z force (inlet turning, §3.5); M_y about the CG,
+nose-up +; N_f, N_a generalised forces of the two cantilever modes (§4.3), pressure loads only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from enum import IntEnum
+
+import numba
+import numpy as np
+
+from ahv.atmosphere import us1976_kernel
+from ahv.constants import GAMMA, R_AIR
+from ahv.errors import (
+    ABOVE_RANGE,
+    BELOW_RANGE,
+    CHOKED,
+    DETACHED,
+    NONFINITE,
+    OK,
+    ConfigError,
+    raise_for_status,
+)
+from ahv.forces.geometry import vehicle_geometry
+from ahv.forces.panels import (
+    aftbody_gauge_pressure,
+    aftbody_pressure_integrals,
+    eckert_shear_kernel,
+    turn_kernel,
+)
+from ahv.forces.scramjet import scramjet_kernel
+from ahv.forces.structure import beam_modes
+from ahv.gasdynamics import oblique_shock_kernel
+from ahv.vehicle import Vehicle
+
+N_GAUSS = 6
+"""Gauss–Legendre nodes for the aftbody generalised-force integral (non-uniform pressure)."""
+
+P = IntEnum(
+    "P",
+    [
+        # geometry (nose origin, x aft, z up) [m, rad]
+        "X_CG", "Z_CG", "TAU1U", "TAU1L", "TAU_AFT", "L_F", "L_TOTAL", "X_EXIT", "Z_RAMP", "H_I",
+        "LIP_ANGLE", "R_LIP", "L_AFTBODY", "X_ELEV", "Z_ELEV", "S_CS", "A_E", "AREA_N", "AREA_D",
+        # engine constants
+        "F_ST", "H_F", "ETA_C", "CP", "GAMMA", "R_GAS",
+        # structure: tip slopes [rad per unit eta], elevator-station slope, and modal load integrals
+        "SLOPE_F", "SLOPE_A", "SLOPE_A_ELEV",
+        "IPHI_UPPER_F", "IPHI_LOWER_F", "IPHI_NAC_F", "IPHI_UPPER_A", "IPHI_NAC_A",
+        "PHI_F_INLET", "PHI_A_ELEV",
+        # options
+        "OPT_INLET_TURNING", "OPT_AFTBODY_MODEL", "OPT_VISCOUS", "T_WALL", "OPT_ELEVATOR_LOCAL_SLOPE",
+        # aftbody Gauss nodes: s/l_a and weight * phi_a * dx (N_GAUSS each)
+        "GAUSS_S",
+    ],
+    start=0,
+)  # fmt: skip
+N_PARAMS = P.GAUSS_S + 2 * N_GAUSS
+
+D = IntEnum(
+    "D",
+    [
+        "MACH_INF", "P_INF", "T_INF", "RHO_INF", "A_INF", "QBAR",
+        "DELTA_TAU_F", "DELTA_TAU_A", "THETA_BOW", "BETA_BOW", "MACH_1", "P_1", "T_1",
+        "SPILL", "MDOT",
+        "MACH_2", "P_2", "T_2", "MACH_3", "P_3", "T_3", "T03", "PHI_CHOKE", "CHOKE_MARGIN",
+        "MACH_E", "P_E", "T_E", "V_E",
+        "P_UPPER_F", "P_UPPER_A", "P_NACELLE_F", "P_NACELLE_A", "P_ELEV_LOWER", "P_ELEV_UPPER",
+        "ENGINE_FZ", "ENGINE_MOMENT", "ELEVATOR_FORCE", "VISCOUS_DRAG",
+    ],
+    start=0,
+)  # fmt: skip
+N_DIAG = len(D)
+
+OUTPUT_NAMES = ("lift", "drag", "moment", "thrust", "N_f", "N_a")
+"""Names of the six force-model outputs, in kernel order."""
+
+
+@numba.njit(cache=True)
+def _panel_force(pg, length, phi_t, lower):
+    """Force (F_x, F_z) of a uniform gauge pressure on a straight panel, F = -p_g l n (§2.4)."""
+    if lower:  # outward normal (sin phi, -cos phi)
+        return -pg * length * math.sin(phi_t), pg * length * math.cos(phi_t)
+    return pg * length * math.sin(phi_t), -pg * length * math.cos(phi_t)
+
+
+@numba.njit(cache=True)
+def _moment(x, z, fx, fz, x_cg, z_cg):
+    """Nose-up moment about the CG of force (fx, fz) at (x, z): (z - z_cg) F_x - (x - x_cg) F_z (§2.4)."""
+    return (z - z_cg) * fx - (x - x_cg) * fz
+
+
+@numba.njit(cache=True)
+def forces_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, p, diag):
+    """Forces, moment and generalised forces at one state (compiled; never raises).
+
+    Parameters
+    ----------
+    h : float
+        Geometric altitude [m].
+    v : float
+        Airspeed [m/s].
+    alpha : float
+        Angle of attack [rad].
+    eta_f, eta_a : float
+        Generalised coordinates of the fore and aft beam modes (mass-normalised) [sqrt(kg) m / sqrt(kg/m)].
+    delta_e : float
+        Elevator deflection, trailing edge down + [rad].
+    phi : float
+        Fuel equivalence ratio [-].
+    p : ndarray
+        Parameter vector from :func:`pack_parameters`.
+    diag : ndarray
+        Length ``N_DIAG`` to receive diagnostics, or length 0 to skip them.
+
+    Returns
+    -------
+    lift, drag, moment, thrust, n_f, n_a : float
+        [N/m], [N/m], [N m/m], [N/m], generalised forces [N/m per unit mode amplitude].
+    status : int
+        ``OK`` or the first failing relation's status (``DETACHED``, ``CHOKED``, altitude range, ...).
+    """
+    nan = np.nan
+    if not (
+        math.isfinite(h) and math.isfinite(v) and math.isfinite(alpha) and math.isfinite(eta_f)
+        and math.isfinite(eta_a) and math.isfinite(delta_e) and math.isfinite(phi)
+    ):  # fmt: skip
+        return nan, nan, nan, nan, nan, nan, NONFINITE
+    if phi < 0.0 or v <= 0.0:
+        return nan, nan, nan, nan, nan, nan, BELOW_RANGE
+    gam = p[P.GAMMA]
+    r_gas = p[P.R_GAS]
+    x_cg = p[P.X_CG]
+    z_cg = p[P.Z_CG]
+    write = diag.size > 0
+
+    # 1. free stream
+    t_inf, p_inf, rho_inf, a_inf, _, st = us1976_kernel(h)
+    if st != OK:
+        return nan, nan, nan, nan, nan, nan, st
+    mach = v / a_inf
+
+    # 2. flexible panel rotations: fore panels nose up by dtf, aft panels tail up by dta (§1.3)
+    dtf = p[P.SLOPE_F] * eta_f
+    dta = p[P.SLOPE_A] * eta_a
+
+    fx = 0.0  # non-thrust force and moment accumulators
+    fz = 0.0
+    my = 0.0
+    n_f = 0.0
+    n_a = 0.0
+    viscous = p[P.OPT_VISCOUS] > 0.5
+    t_wall = p[P.T_WALL]
+    shear_total = 0.0
+
+    # 3a. upper surface, fore (nose -> CG) and aft (CG -> TE) parts
+    tau1u = p[P.TAU1U]
+    len_uf = x_cg / math.cos(tau1u)
+    len_ua = (p[P.L_TOTAL] - x_cg) / math.cos(tau1u)
+    phi_uf = tau1u - dtf
+    m_uf, p_uf, t_uf, st = turn_kernel(mach, p_inf, t_inf, phi_uf - alpha, gam)
+    if st != OK:
+        return nan, nan, nan, nan, nan, nan, st
+    phi_ua = tau1u + dta
+    m_ua, p_ua, t_ua, st = turn_kernel(mach, p_inf, t_inf, phi_ua - alpha, gam)
+    if st != OK:
+        return nan, nan, nan, nan, nan, nan, st
+    gx, gz = _panel_force(p_uf - p_inf, len_uf, phi_uf, False)
+    fx += gx
+    fz += gz
+    my += _moment(0.5 * x_cg, 0.5 * x_cg * math.tan(tau1u), gx, gz, x_cg, z_cg)
+    n_f -= (p_uf - p_inf) * p[P.IPHI_UPPER_F]  # upper surface: upward load per unit x is -p_g
+    gx, gz = _panel_force(p_ua - p_inf, len_ua, phi_ua, False)
+    fx += gx
+    fz += gz
+    xm = 0.5 * (x_cg + p[P.L_TOTAL])
+    my += _moment(xm, xm * math.tan(tau1u), gx, gz, x_cg, z_cg)
+    n_a -= (p_ua - p_inf) * p[P.IPHI_UPPER_A]
+    if viscous:
+        s_a = eckert_shear_kernel(m_ua, p_ua, t_ua, len_uf, len_uf + len_ua, t_wall, gam, r_gas)
+        s_f = eckert_shear_kernel(m_uf, p_uf, t_uf, 0.0, len_uf, t_wall, gam, r_gas)
+        for s, ph, xc in ((s_f, phi_uf, 0.5 * x_cg), (s_a, phi_ua, xm)):
+            gx, gz = s * math.cos(ph), s * math.sin(ph)
+            fx += gx
+            fz += gz
+            my += _moment(xc, xc * math.tan(tau1u), gx, gz, x_cg, z_cg)
+            shear_total += s
+
+    # 3b. lower forebody: bow shock -> region 1 (flow parallel to the deflected ramp)
+    tau1l = p[P.TAU1L]
+    l_f = p[P.L_F]
+    phi_lf = -tau1l - dtf
+    theta_bow = alpha - phi_lf
+    beta, pr1, _, tr1, mach1, _, st = oblique_shock_kernel(mach, theta_bow, gam)
+    if st != OK:
+        return nan, nan, nan, nan, nan, nan, st
+    p1 = p_inf * pr1
+    t1 = t_inf * tr1
+    len_lf = l_f / math.cos(tau1l)
+    gx, gz = _panel_force(p1 - p_inf, len_lf, phi_lf, True)
+    fx += gx
+    fz += gz
+    my += _moment(0.5 * l_f, 0.5 * p[P.Z_RAMP], gx, gz, x_cg, z_cg)
+    n_f += (p1 - p_inf) * p[P.IPHI_LOWER_F]
+    if viscous:
+        s = eckert_shear_kernel(mach1, p1, t1, 0.0, len_lf, t_wall, gam, r_gas)
+        gx, gz = s * math.cos(phi_lf), s * math.sin(phi_lf)
+        fx += gx
+        fz += gz
+        my += _moment(0.5 * l_f, 0.5 * p[P.Z_RAMP], gx, gz, x_cg, z_cg)
+        shear_total += s
+
+    # 4. capture: shock outside the cowl lip -> spillage (§2.3)
+    v1 = mach1 * math.sqrt(gam * r_gas * t1)
+    rho1 = p1 / (r_gas * t1)
+    h_i = p[P.H_I]
+    spill = beta - alpha >= p[P.LIP_ANGLE] + dtf
+    if spill:
+        mdot = rho1 * v1 * h_i * math.cos(tau1l)
+    else:
+        mdot = rho_inf * v * p[P.R_LIP] * math.sin(p[P.LIP_ANGLE] + alpha + dtf)
+
+    # nacelle bottom (cowl outer surface), fore part to the CG and aft part to the exit
+    z_cowl = p[P.Z_RAMP] - h_i
+    x_exit = p[P.X_EXIT]
+    phi_nf = -dtf
+    phi_na = dta
+    if spill:  # region-1 flow turns round the lip onto the nacelle
+        m_nf, p_nf, t_nf, st = turn_kernel(mach1, p1, t1, phi_lf - phi_nf, gam)
+        if st != OK:
+            return nan, nan, nan, nan, nan, nan, st
+        m_na, p_na, t_na, st = turn_kernel(mach1, p1, t1, phi_lf - phi_na, gam)
+    else:  # free stream meets the nacelle directly
+        m_nf, p_nf, t_nf, st = turn_kernel(mach, p_inf, t_inf, alpha - phi_nf, gam)
+        if st != OK:
+            return nan, nan, nan, nan, nan, nan, st
+        m_na, p_na, t_na, st = turn_kernel(mach, p_inf, t_inf, alpha - phi_na, gam)
+    if st != OK:
+        return nan, nan, nan, nan, nan, nan, st
+    len_nf = x_cg - l_f
+    len_na = x_exit - x_cg
+    gx, gz = _panel_force(p_nf - p_inf, len_nf, phi_nf, True)
+    fx += gx
+    fz += gz
+    my += _moment(0.5 * (l_f + x_cg), z_cowl, gx, gz, x_cg, z_cg)
+    n_f += (p_nf - p_inf) * p[P.IPHI_NAC_F]
+    gx, gz = _panel_force(p_na - p_inf, len_na, phi_na, True)
+    fx += gx
+    fz += gz
+    my += _moment(0.5 * (x_cg + x_exit), z_cowl, gx, gz, x_cg, z_cg)
+    n_a += (p_na - p_inf) * p[P.IPHI_NAC_A]
+    if viscous:
+        s_f = eckert_shear_kernel(m_nf, p_nf, t_nf, 0.0, len_nf, t_wall, gam, r_gas)
+        s_a = eckert_shear_kernel(m_na, p_na, t_na, len_nf, len_nf + len_na, t_wall, gam, r_gas)
+        for s, ph, xc in ((s_f, phi_nf, 0.5 * (l_f + x_cg)), (s_a, phi_na, 0.5 * (x_cg + x_exit))):
+            gx, gz = s * math.cos(ph), s * math.sin(ph)
+            fx += gx
+            fz += gz
+            my += _moment(xc, z_cowl, gx, gz, x_cg, z_cg)
+            shear_total += s
+
+    # 5. engine, station-1 control volume (§3.5)
+    mach2, p2, t2, mach3, p3, t3, t03, mach_e, p_e, t_e, v_e, f, phi_choke, st_engine = scramjet_kernel(
+        mach1, p1, t1, phi, p[P.AREA_D], p[P.AREA_N], p[P.F_ST], p[P.H_F], p[P.ETA_C], p[P.CP], gam, r_gas
+    )
+    if write:
+        diag[D.PHI_CHOKE] = phi_choke
+        diag[D.CHOKE_MARGIN] = phi_choke - phi
+    if st_engine != OK:
+        return nan, nan, nan, nan, nan, nan, st_engine
+    ramp = tau1l + dtf
+    a1 = h_i * math.cos(tau1l)
+    z_engine = p[P.Z_RAMP] - 0.5 * h_i
+    g_in = mdot * v1 + (p1 - p_inf) * a1
+    g_out = mdot * (1.0 + f) * v_e + (p_e - p_inf) * p[P.A_E]
+    thrust = g_out - g_in * math.cos(ramp)
+    engine_fz = -g_in * math.sin(ramp) if p[P.OPT_INLET_TURNING] > 0.5 else 0.0
+    engine_moment = _moment(l_f, z_engine, g_in * math.cos(ramp), engine_fz, x_cg, z_cg)
+    engine_moment += _moment(x_exit, z_engine, -g_out, 0.0, x_cg, z_cg)
+    fz += engine_fz
+    my += engine_moment
+    n_f += engine_fz * p[P.PHI_F_INLET]
+
+    # 6. aftbody (external nozzle): exit pressure decaying to p_inf
+    phi_ab = p[P.TAU_AFT] + dta
+    l_ab = p[P.L_AFTBODY]
+    model = int(p[P.OPT_AFTBODY_MODEL])
+    f_ab, m1_ab = aftbody_pressure_integrals(p_e, p_inf, l_ab, model)
+    gx, gz = _panel_force(f_ab, 1.0, phi_ab, True)
+    fx += gx
+    fz += gz
+    s_c = m1_ab / f_ab if f_ab != 0.0 else 0.5 * l_ab
+    my += _moment(x_exit + s_c * math.cos(phi_ab), p[P.Z_RAMP] + s_c * math.sin(phi_ab), gx, gz, x_cg, z_cg)
+    for k in range(N_GAUSS):
+        n_a += aftbody_gauge_pressure(p_e, p_inf, p[P.GAUSS_S + k], model) * p[P.GAUSS_S + N_GAUSS + k]
+
+    # 7. elevator: flat plate in the free stream, trailing edge down + (§2.3, §2.4)
+    slope_el = p[P.SLOPE_A_ELEV] if p[P.OPT_ELEVATOR_LOCAL_SLOPE] > 0.5 else p[P.SLOPE_A]
+    de_eff = delta_e - slope_el * eta_a
+    m_el, p_el, t_el, st = turn_kernel(mach, p_inf, t_inf, alpha + de_eff, gam)
+    if st != OK:
+        return nan, nan, nan, nan, nan, nan, st
+    m_eu, p_eu, t_eu, st = turn_kernel(mach, p_inf, t_inf, -(alpha + de_eff), gam)
+    if st != OK:
+        return nan, nan, nan, nan, nan, nan, st
+    s_cs = p[P.S_CS]
+    f_el = (p_el - p_eu) * s_cs
+    gx, gz = f_el * math.sin(de_eff), f_el * math.cos(de_eff)
+    fx += gx
+    fz += gz
+    my += _moment(p[P.X_ELEV], p[P.Z_ELEV], gx, gz, x_cg, z_cg)
+    n_a += gz * p[P.PHI_A_ELEV]
+    if viscous:
+        s = eckert_shear_kernel(m_el, p_el, t_el, 0.0, s_cs, t_wall, gam, r_gas)
+        s += eckert_shear_kernel(m_eu, p_eu, t_eu, 0.0, s_cs, t_wall, gam, r_gas)
+        gx, gz = s * math.cos(de_eff), -s * math.sin(de_eff)
+        fx += gx
+        fz += gz
+        my += _moment(p[P.X_ELEV], p[P.Z_ELEV], gx, gz, x_cg, z_cg)
+        shear_total += s
+
+    # 9. wind axes: D along (cos a, sin a), L along (-sin a, cos a)
+    ca = math.cos(alpha)
+    sa = math.sin(alpha)
+    drag = fx * ca + fz * sa
+    lift = -fx * sa + fz * ca
+
+    if write:
+        q = 0.5 * rho_inf * v * v
+        vals = (
+            mach, p_inf, t_inf, rho_inf, a_inf, q, dtf, dta, theta_bow, beta, mach1, p1, t1,
+            1.0 if spill else 0.0, mdot, mach2, p2, t2, mach3, p3, t3, t03,
+        )  # fmt: skip
+        for i in range(len(vals)):
+            diag[i] = vals[i]
+        diag[D.MACH_E] = mach_e
+        diag[D.P_E] = p_e
+        diag[D.T_E] = t_e
+        diag[D.V_E] = v_e
+        diag[D.P_UPPER_F] = p_uf
+        diag[D.P_UPPER_A] = p_ua
+        diag[D.P_NACELLE_F] = p_nf
+        diag[D.P_NACELLE_A] = p_na
+        diag[D.P_ELEV_LOWER] = p_el
+        diag[D.P_ELEV_UPPER] = p_eu
+        diag[D.ENGINE_FZ] = engine_fz
+        diag[D.ENGINE_MOMENT] = engine_moment
+        diag[D.ELEVATOR_FORCE] = f_el
+        diag[D.VISCOUS_DRAG] = shear_total
+    return lift, drag, my, thrust, n_f, n_a, OK
+
+
+@dataclass(frozen=True)
+class ForceOptions:
+    """Modelling options of the force model (the open choices of MODEL_NOTES §13).
+
+    Attributes
+    ----------
+    inlet_turning : bool
+        Include the engine's inlet-turning z force (§3.5). Default True: the Chavez & Schmidt bookkeeping,
+        and the station-1 control volume is incomplete without it.
+    aftbody_model : str
+        ``"chavez-schmidt"`` (default, Chavez & Schmidt 1994) or ``"linear"`` pressure decay (§2.5).
+    viscous : bool
+        Add Eckert turbulent skin friction on the external panels (§2.6). Default False (BD 2007 inviscid).
+    wall_temperature : float
+        Wall temperature for the Eckert reference temperature [K] (choice: 1000 K, MODEL_NOTES §2.6).
+    elevator_local_slope : bool
+        Elevator incidence uses the aft-beam slope at x_cs (True) or the tip slope (False) (§1.3).
+    """
+
+    inlet_turning: bool = True
+    aftbody_model: str = "chavez-schmidt"
+    viscous: bool = False
+    wall_temperature: float = 1000.0
+    elevator_local_slope: bool = True
+
+    def __post_init__(self) -> None:
+        if self.aftbody_model not in ("chavez-schmidt", "linear"):
+            raise ConfigError(
+                f"ForceOptions.aftbody_model={self.aftbody_model!r} must be 'chavez-schmidt' or 'linear'"
+            )
+        if not (math.isfinite(self.wall_temperature) and self.wall_temperature > 0.0):
+            raise ConfigError(
+                f"ForceOptions.wall_temperature={self.wall_temperature} K must be finite and > 0"
+            )
+
+    def to_dict(self) -> dict:
+        """Plain dict (for provenance attributes and cache keys)."""
+        return asdict(self)
+
+
+def pack_parameters(vehicle: Vehicle | None = None, options: ForceOptions | None = None) -> np.ndarray:
+    """Flat float64 parameter vector for :func:`forces_kernel` (layout: :class:`P`).
+
+    The modal load integrals are constants of the geometry, so they are computed here once: over each
+    panel's stretch of its beam, Int phi dx (uniform pressure), phi at the point loads (inlet turning force
+    at x = L_f, elevator at x_cs), and Gauss–Legendre nodes for the aftbody's non-uniform pressure.
+    """
+    vehicle = vehicle or Vehicle()
+    options = options or ForceOptions()
+    g = vehicle_geometry(vehicle)
+    fore, aft = beam_modes(vehicle)
+    x_cg = g.cg[0]
+    l_f = g.ramp_end[0]
+    x_exit = g.aftbody_start[0]
+    length = g.trailing_edge[0]
+    if not l_f < x_cg < x_exit:
+        raise ConfigError(
+            f"Geometry: the CG (x_cg={x_cg:g} m) must lie over the engine, between L_f={l_f:g} m and "
+            f"L_f + L_n={x_exit:g} m, for the panel-to-beam assignment of MODEL_NOTES §4.3"
+        )
+    p = np.zeros(N_PARAMS)
+    p[P.X_CG], p[P.Z_CG] = x_cg, g.cg[1]
+    p[P.TAU1U], p[P.TAU1L], p[P.TAU_AFT] = g.tau1u, g.tau1l, g.tau_aft
+    p[P.L_F], p[P.L_TOTAL], p[P.X_EXIT] = l_f, length, x_exit
+    p[P.Z_RAMP], p[P.H_I] = g.ramp_end[1], g.h_i
+    p[P.LIP_ANGLE], p[P.R_LIP] = g.lip_angle, g.r_lip
+    p[P.L_AFTBODY] = g.aftbody_length
+    p[P.X_ELEV], p[P.Z_ELEV] = g.elevator
+    p[P.S_CS], p[P.A_E], p[P.AREA_N], p[P.AREA_D] = g.S_cs, g.A_e, g.A_n, g.A_d
+    e = vehicle.engine
+    p[P.F_ST], p[P.H_F], p[P.ETA_C], p[P.CP] = e.f_st, e.H_f, e.eta_c, e.cp
+    p[P.GAMMA], p[P.R_GAS] = GAMMA, R_AIR
+    p[P.SLOPE_F], p[P.SLOPE_A] = fore.tip_slope_per_eta, aft.tip_slope_per_eta
+    xi_el = p[P.X_ELEV] - x_cg
+    p[P.SLOPE_A_ELEV] = float(aft.slope(xi_el))
+    # beam coordinates: fore xi = x_cg - x, aft xi = x - x_cg (both from the clamp at the CG)
+    p[P.IPHI_UPPER_F] = fore.segment_integrals(0.0, x_cg)[0]
+    p[P.IPHI_LOWER_F] = fore.segment_integrals(x_cg - l_f, x_cg)[0]
+    p[P.IPHI_NAC_F] = fore.segment_integrals(0.0, x_cg - l_f)[0]
+    p[P.IPHI_UPPER_A] = aft.segment_integrals(0.0, length - x_cg)[0]
+    p[P.IPHI_NAC_A] = aft.segment_integrals(0.0, x_exit - x_cg)[0]
+    p[P.PHI_F_INLET] = float(fore.shape(x_cg - l_f))
+    p[P.PHI_A_ELEV] = float(aft.shape(xi_el))
+    nodes, weights = np.polynomial.legendre.leggauss(N_GAUSS)
+    s = 0.5 * (nodes + 1.0)  # s / l_a in (0, 1)
+    dx = g.aftbody_length * math.cos(
+        g.tau_aft
+    )  # aftbody's x extent: the load per unit x is the gauge pressure
+    xi = x_exit - x_cg + s * dx
+    p[P.GAUSS_S : P.GAUSS_S + N_GAUSS] = s
+    p[P.GAUSS_S + N_GAUSS : P.GAUSS_S + 2 * N_GAUSS] = 0.5 * weights * dx * np.asarray(aft.shape(xi))
+    p[P.OPT_INLET_TURNING] = float(options.inlet_turning)
+    p[P.OPT_AFTBODY_MODEL] = 0.0 if options.aftbody_model == "chavez-schmidt" else 1.0
+    p[P.OPT_VISCOUS] = float(options.viscous)
+    p[P.T_WALL] = options.wall_temperature
+    p[P.OPT_ELEVATOR_LOCAL_SLOPE] = float(options.elevator_local_slope)
+    return p
+
+
+@dataclass(frozen=True)
+class Forces:
+    """Forces at one state (SI, per unit span). ``diagnostics`` maps :class:`D` names to values."""
+
+    lift: float
+    drag: float
+    moment: float
+    thrust: float
+    N_f: float
+    N_a: float
+    diagnostics: dict[str, float] | None = None
+
+    def to_json_dict(self) -> dict[str, float]:
+        """Unit-named keys as used by ``ahv forces --json``."""
+        out = {
+            "lift_N_per_m": self.lift,
+            "drag_N_per_m": self.drag,
+            "moment_Nm_per_m": self.moment,
+            "thrust_N_per_m": self.thrust,
+            "N_f": self.N_f,
+            "N_a": self.N_a,
+        }
+        if self.diagnostics:
+            out |= {k.lower(): v for k, v in self.diagnostics.items()}
+        return out
+
+
+class ForceModel:
+    """A vehicle + options bound to a packed parameter vector; evaluates :func:`forces_kernel`.
+
+    Parameters
+    ----------
+    vehicle : Vehicle, optional
+        Defaults to the paper's appendix vehicle.
+    options : ForceOptions, optional
+        Modelling choices (MODEL_NOTES §13); defaults documented on :class:`ForceOptions`.
+    """
+
+    def __init__(self, vehicle: Vehicle | None = None, options: ForceOptions | None = None) -> None:
+        self.vehicle = vehicle or Vehicle()
+        self.options = options or ForceOptions()
+        self.params = pack_parameters(self.vehicle, self.options)
+        self.params.setflags(write=False)
+
+    def __repr__(self) -> str:
+        return f"ForceModel(vehicle={self.vehicle.hash()[:12]}, options={self.options})"
+
+    def evaluate(
+        self,
+        altitude_m: float,
+        velocity_m_s: float,
+        alpha: float,
+        eta_f: float = 0.0,
+        eta_a: float = 0.0,
+        delta_e: float = 0.0,
+        phi: float = 0.0,
+        diagnostics: bool = False,
+    ) -> Forces:
+        """L, D, M_y, T, N_f, N_a at one state (angles in radians).
+
+        Raises
+        ------
+        ahv.errors.EnvelopeError
+            Altitude out of range, detached bow/panel shock, Mach < 1 somewhere.
+        ahv.errors.ThermalChokingError
+            Phi beyond the thermal-choking limit of this inlet state (the message gives the limit).
+        ahv.errors.NonFiniteInputError
+            NaN or infinite input.
+        """
+        args = (altitude_m, velocity_m_s, alpha, eta_f, eta_a, delta_e, phi)
+        diag = np.full(N_DIAG, np.nan)
+        *out, status = forces_kernel(*(float(a) for a in args), self.params, diag)
+        if status != OK:
+            names = ("altitude_m", "velocity_m_s", "alpha", "eta_f", "eta_a", "delta_e", "phi")
+            state = ", ".join(f"{n}={a:.6g}" for n, a in zip(names, args, strict=True))
+            messages = {
+                CHOKED: f"phi={phi:.6g} exceeds the thermal-choking limit "
+                f"phi_max={diag[D.PHI_CHOKE]:.6g} of the combustor at this flight state "
+                f"(valid range 0 <= phi < phi_max; {state})",
+                DETACHED: f"a panel deflection exceeds the attached-shock limit theta_max at {state} "
+                f"(valid: bow-shock turning alpha + tau1l + d_tau_f below theta_max(Mach))",
+                BELOW_RANGE: f"input below the model's range at {state} (Mach >= 1 everywhere, altitude >= "
+                f"-5000 m, phi >= 0)",
+                ABOVE_RANGE: f"input above the model's range at {state} (altitude <= 86000 m)",
+            }
+            raise_for_status(status, "forces", {}, messages)
+        detail = (
+            {name: float(diag[member]) for name, member in D.__members__.items()} if diagnostics else None
+        )
+        return Forces(*out, diagnostics=detail)
