@@ -12,6 +12,7 @@ import math
 import sys
 from collections.abc import Callable
 from functools import wraps
+from pathlib import Path
 from typing import Annotated, Any
 
 import typer
@@ -33,19 +34,24 @@ def _fail(message: str, code: int) -> None:
     raise typer.Exit(code)
 
 
-def command(func: Callable) -> Callable:
+def _guarded(run: Callable[[], Any]) -> Any:
+    """Run a command body: an ``AhvError`` becomes one line on stderr and exit code 2 (bad input) or 1."""
+    try:
+        return run()
+    except InputError as exc:
+        _fail(str(exc), 2)
+    except (AhvError, OSError) as exc:
+        _fail(str(exc), 1)
+
+
+def command(func: Callable, app_: typer.Typer | None = None, name: str | None = None) -> Callable:
     """Register ``func`` as a sub-command whose ``AhvError`` becomes a one-line message and exit code."""
 
     @wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        try:
-            return func(*args, **kwargs)
-        except InputError as exc:  # bad input: usage-style exit code
-            _fail(str(exc), 2)
-        except (AhvError, OSError) as exc:
-            _fail(str(exc), 1)
+        return _guarded(lambda: func(*args, **kwargs))
 
-    return app.command()(wrapper)
+    return (app_ or app).command(name)(wrapper)
 
 
 def emit(data: dict[str, Any], as_json: bool, title: str = "") -> None:
@@ -119,3 +125,88 @@ def atmosphere(
             "total_pressure_Pa": s.pressure / ratios.pressure_ratio,
         }
     emit(data, json_out, title=f"US-1976 atmosphere at {altitude_m:g} m geometric")
+
+
+def _force_model(vehicle_file: Path | None, viscous: bool):
+    from ahv.forces.model import ForceModel, ForceOptions
+    from ahv.vehicle import Vehicle
+
+    vehicle = Vehicle.from_toml(vehicle_file) if vehicle_file else Vehicle()
+    return ForceModel(vehicle, ForceOptions(viscous=viscous))
+
+
+@command
+def forces(
+    mach: Annotated[float, typer.Option(help="Flight Mach number.")],
+    altitude_m: Annotated[float, typer.Option(help="Geometric altitude [m].")],
+    alpha_deg: Annotated[float, typer.Option(help="Angle of attack [deg].")],
+    delta_e_deg: Annotated[float, typer.Option(help="Elevator deflection, trailing edge down + [deg].")],
+    phi: Annotated[float, typer.Option(help="Fuel equivalence ratio [-].")],
+    eta_f: Annotated[float, typer.Option(help="Fore-beam generalised coordinate.")] = 0.0,
+    eta_a: Annotated[float, typer.Option(help="Aft-beam generalised coordinate.")] = 0.0,
+    source: Annotated[str, typer.Option(help="direct (first principles) or table (7-D table).")] = "direct",
+    table_file: Annotated[
+        Path | None, typer.Option("--table", help="Force-table file (source=table).")
+    ] = None,
+    vehicle_file: Annotated[Path | None, typer.Option("--vehicle", help="Vehicle TOML file.")] = None,
+    viscous: Annotated[bool, typer.Option(help="Add Eckert skin friction (direct source).")] = False,
+    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Forces, moment and generalised forces of the flexible AHV at one state (per unit span, SI)."""
+    from ahv.atmosphere import us1976
+    from ahv.units import DEG
+
+    if source not in ("direct", "table"):
+        raise InputError(f"--source={source!r} must be 'direct' or 'table'")
+    velocity = mach * us1976(altitude_m).speed_of_sound
+    state = (altitude_m, velocity, alpha_deg * DEG, eta_f, eta_a, delta_e_deg * DEG, phi)
+    if source == "direct":
+        result = _force_model(vehicle_file, viscous).evaluate(*state, diagnostics=True)
+    else:
+        from ahv.table import cached_table, load_table
+
+        table = load_table(table_file) if table_file else cached_table(_force_model(vehicle_file, viscous))
+        result = table.lookup(*state)
+    data = {"source": source, "mach": mach, "altitude_m": altitude_m, "alpha_deg": alpha_deg,
+            "delta_e_deg": delta_e_deg, "phi": phi, "eta_f": eta_f, "eta_a": eta_a}  # fmt: skip
+    emit(data | result.to_json_dict(), json_out, title="AHV forces (per unit span)")
+
+
+table_app = typer.Typer(help="Build and inspect the 7-D force table.", no_args_is_help=True)
+app.add_typer(table_app, name="table")
+
+
+def table_build(
+    grid: Annotated[str, typer.Option(help="Grid: default or coarse.")] = "default",
+    out: Annotated[Path | None, typer.Option(help="Write the table here (else: the user cache).")] = None,
+    vehicle_file: Annotated[Path | None, typer.Option("--vehicle", help="Vehicle TOML file.")] = None,
+    viscous: Annotated[bool, typer.Option(help="Add Eckert skin friction.")] = False,
+) -> None:
+    """Build the force table over GRID (parallel, with a progress bar)."""
+    from ahv.table import build_table, cached_table
+
+    model = _force_model(vehicle_file, viscous)
+    if out is None:
+        table = cached_table(model, grid)
+    else:
+        table = build_table(model, grid)
+        table.save(out)
+    typer.echo(json.dumps(table.info(), default=str, indent=1))
+
+
+command(table_build, table_app, "build")
+
+
+def table_info(
+    file: Annotated[
+        Path | None, typer.Argument(help="Table file (default: the cached default table).")
+    ] = None,
+) -> None:
+    """Axes, provenance and size of a force table."""
+    from ahv.table import cached_table, load_table
+
+    table = load_table(file) if file else cached_table(_force_model(None, False))
+    typer.echo(json.dumps(table.info(), default=str, indent=1))
+
+
+command(table_info, table_app, "info")
