@@ -85,8 +85,8 @@ def test_array_shape_and_kernel_path_agree_exactly():
 @pytest.mark.parametrize(
     ("z", "match"),
     [
-        (Z_MAX_M + 1.0, r"altitude_m=86001.0 is above the US-1976 model range \[-5000, 86000\] m"),
-        (Z_MIN_M - 1.0, r"altitude_m=-5001.0 is below the US-1976 model range \[-5000, 86000\] m"),
+        (Z_MAX_M + 1.0, r"altitude_m=86001 is above the US-1976 model range \[-5000, 86000\] m"),
+        (Z_MIN_M - 1.0, r"altitude_m=-5001 is below the US-1976 model range \[-5000, 86000\] m"),
     ],
 )
 def test_out_of_range_raises(z, match):

@@ -54,7 +54,7 @@ def test_atmosphere_human_output():
 @pytest.mark.parametrize(
     ("args", "needle"),
     [
-        (("--altitude-m", "90000"), "altitude_m=90000.0 is above the US-1976 model range [-5000, 86000] m"),
+        (("--altitude-m", "90000"), "altitude_m=90000 is above the US-1976 model range [-5000, 86000] m"),
         (("--altitude-m", "nan", "--json"), "altitude_m=nan must be finite"),
         (("--altitude-m", "26000", "--mach", "-1"), "mach=-1"),
     ],

@@ -121,7 +121,7 @@ def raise_for_status(
     i = int(bad[0])
     code = int(status.ravel()[i])
     values = {
-        k: (np.broadcast_to(np.asarray(v), status.shape).ravel()[i] if np.ndim(v) else v)
+        k: (np.broadcast_to(np.asarray(v), status.shape).ravel()[i] if np.ndim(v) else np.asarray(v).item())
         for k, v in inputs.items()
     }
     template = messages.get(code)
