@@ -22,7 +22,7 @@ BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
 PY = BIN / ("python.exe" if os.name == "nt" else "python")
 
 # The main job until `ahv reproduce` lands: the free stream at the paper's Mach 8 / 26 km condition.
-MAIN_JOB = ["atmosphere", "--altitude-m", "26000"]
+MAIN_JOB = ["atmosphere", "--altitude-m", "26000", "--mach", "8"]
 
 
 def sh(*cmd: str | Path) -> None:
