@@ -73,6 +73,30 @@ def choking_phi_kernel(rayleigh_ratio2, t02, f_st, heating_value, eta_c, cp):
 
 
 @numba.njit(cache=True)
+def isentropic_area_change_kernel(mach_in, p_in, t0, area_ratio, gamma):
+    """Supersonic isentropic flow through a duct of exit/entry area ratio ``area_ratio``.
+
+    A/A*(M_out) = (area ratio) A/A*(M_in), supersonic root; p_out from the isentropic relation; T from the
+    conserved total temperature ``t0`` (MODEL_NOTES §3.1 diffuser, §3.3 nozzle).
+
+    Returns
+    -------
+    mach_out, p_out, t_out : float
+    status : int
+    """
+    gm1 = gamma - 1.0
+    a_in, st = area_ratio_kernel(mach_in, gamma)
+    if st != OK:
+        return np.nan, np.nan, np.nan, st
+    mach_out, st = mach_from_area_ratio_kernel(area_ratio * a_in, True, gamma)
+    if st != OK:
+        return np.nan, np.nan, np.nan, st
+    k_in = 1.0 + 0.5 * gm1 * mach_in * mach_in
+    k_out = 1.0 + 0.5 * gm1 * mach_out * mach_out
+    return mach_out, p_in * (k_in / k_out) ** (gamma / gm1), t0 / k_out, OK
+
+
+@numba.njit(cache=True)
 def scramjet_kernel(
     mach1, p1, t1, phi, diffuser_ratio, nozzle_ratio, f_st, heating_value, eta_c, cp, gamma, r_gas
 ):
@@ -108,17 +132,9 @@ def scramjet_kernel(
     gm1 = gamma - 1.0
     fail = (nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan)
     t0 = t1 * (1.0 + 0.5 * gm1 * mach1 * mach1)  # total temperature, conserved to station 2
-    # Diffuser (isentropic).
-    a1, st = area_ratio_kernel(mach1, gamma)
+    mach2, p2, t2, st = isentropic_area_change_kernel(mach1, p1, t0, diffuser_ratio, gamma)
     if st != OK:
         return (*fail, st)
-    mach2, st = mach_from_area_ratio_kernel(diffuser_ratio * a1, True, gamma)
-    if st != OK:
-        return (*fail, st)
-    k1 = 1.0 + 0.5 * gm1 * mach1 * mach1
-    k2 = 1.0 + 0.5 * gm1 * mach2 * mach2
-    p2 = p1 * (k1 / k2) ** (gamma / gm1)
-    t2 = t0 / k2
     # Combustor (Rayleigh).
     f, dt0 = heat_release_kernel(phi, f_st, heating_value, eta_c, cp)
     t03 = t0 + dt0
@@ -133,17 +149,9 @@ def scramjet_kernel(
     if st != OK:
         return (*fail, st)
     p3 = p2 * (1.0 + gamma * mach2 * mach2) / (1.0 + gamma * mach3 * mach3)
-    k3 = 1.0 + 0.5 * gm1 * mach3 * mach3
-    t3 = t03 / k3
-    # Nozzle (isentropic).
-    a3, st = area_ratio_kernel(mach3, gamma)
+    t3 = t03 / (1.0 + 0.5 * gm1 * mach3 * mach3)
+    mach_e, p_e, t_e, st = isentropic_area_change_kernel(mach3, p3, t03, nozzle_ratio, gamma)
     if st != OK:
         return (*fail, st)
-    mach_e, st = mach_from_area_ratio_kernel(nozzle_ratio * a3, True, gamma)
-    if st != OK:
-        return (*fail, st)
-    ke = 1.0 + 0.5 * gm1 * mach_e * mach_e
-    p_e = p3 * (k3 / ke) ** (gamma / gm1)
-    t_e = t03 / ke
     v_e = mach_e * math.sqrt(gamma * r_gas * t_e)
     return mach2, p2, t2, mach3, p3, t3, t03, mach_e, p_e, t_e, v_e, f, phi_choke, OK
