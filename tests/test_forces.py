@@ -204,3 +204,48 @@ def test_in_envelope_inputs_never_give_nan(model, h, mach, alpha, eta_f, eta_a, 
     except ThermalChokingError:
         return  # low Mach with high phi chokes the combustor: a named error, not a NaN
     assert all(math.isfinite(x) for x in (f.lift, f.drag, f.moment, f.thrust, f.N_f, f.N_a))
+
+
+def test_piston_theory_is_inactive_without_rates_and_damps_with_them():
+    piston = ForceModel(options=ForceOptions(piston_theory=True))
+    base = ForceModel()
+    assert piston.evaluate(*RIGID_TRIM) == base.evaluate(*RIGID_TRIM)
+    f0 = piston.evaluate(*RIGID_TRIM)
+    # pitch damping: a nose-up rate gives a nose-down moment increment (M_q < 0)
+    assert piston.evaluate(*RIGID_TRIM, q=0.01).moment < f0.moment
+    # aeroelastic damping: a mode moving up loses generalised force
+    assert piston.evaluate(*RIGID_TRIM, eta_f_dot=0.1).N_f < f0.N_f
+    assert piston.evaluate(*RIGID_TRIM, eta_a_dot=0.1).N_a < f0.N_a
+
+
+def test_piston_modal_damping_matches_first_order_quadrature():
+    """dN_f/d(eta_f_dot) against -Int rho_i a_i (n_z phi_f)^2 ds over the fore-beam panels (piston theory)."""
+    piston = ForceModel(options=ForceOptions(piston_theory=True))
+    d = diag(piston, *RIGID_TRIM)
+    g = vehicle_geometry(piston.vehicle)
+    fore, _ = beam_modes(piston.vehicle)
+    x_cg, l_f = g.cg[0], g.ramp_end[0]
+    r = 8314.32 / 28.9644
+
+    def impedance(p, t):  # rho a of a panel's local state
+        return p / (r * t) * math.sqrt(1.4 * r * t)
+
+    t_upper = d["T_INF"] * (d["P_UPPER_F"] / d["P_INF"]) ** (
+        0.4 / 1.4
+    )  # isentropic expansion from the free stream
+    t_nac = d["T_1"] * (d["P_NACELLE_F"] / d["P_1"]) ** (0.4 / 1.4)
+    segments = [  # (x0, x1, rho a, n_z, ds/dx)
+        (0.0, x_cg, impedance(d["P_UPPER_F"], t_upper), math.cos(g.tau1u), 1 / math.cos(g.tau1u)),
+        (0.0, l_f, impedance(d["P_1"], d["T_1"]), -math.cos(g.tau1l), 1 / math.cos(g.tau1l)),
+        (l_f, x_cg, impedance(d["P_NACELLE_F"], t_nac), -1.0, 1.0),
+    ]
+    expected = 0.0
+    for x0, x1, z_imp, nz, dsdx in segments:
+        expected -= (
+            quad(lambda x, z_imp=z_imp, nz=nz: z_imp * (nz * fore.shape(x_cg - x)) ** 2, x0, x1)[0] * dsdx
+        )
+    eps = 1e-3
+    slope = (
+        piston.evaluate(*RIGID_TRIM, eta_f_dot=eps).N_f - piston.evaluate(*RIGID_TRIM, eta_f_dot=-eps).N_f
+    ) / (2 * eps)
+    assert slope == pytest.approx(expected, rel=2e-3)

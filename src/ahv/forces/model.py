@@ -63,12 +63,20 @@ P = IntEnum(
         "PHI_F_INLET", "PHI_A_ELEV",
         # options
         "OPT_INLET_TURNING", "OPT_AFTBODY_MODEL", "OPT_VISCOUS", "T_WALL", "OPT_ELEVATOR_LOCAL_SLOPE",
+        "OPT_PISTON",
         # aftbody Gauss nodes: s/l_a and weight * phi_a * dx (N_GAUSS each)
         "GAUSS_S",
     ],
     start=0,
 )  # fmt: skip
-N_PARAMS = P.GAUSS_S + 2 * N_GAUSS
+N_PISTON_PANELS = 6
+"""Panels carrying piston-theory loads: upper fore/aft, lower forebody, nacelle fore/aft, aftbody."""
+N_PISTON_GAUSS = 4
+"""Gauss–Legendre nodes per panel for the piston-theory integrals."""
+PISTON_START = P.GAUSS_S + 2 * N_GAUSS
+"""Start of the piston node block: per node (x, z, n_x, n_z, phi_mode, w_len, beam, s_over_l, panel)."""
+PISTON_STRIDE = 9
+N_PARAMS = PISTON_START + N_PISTON_PANELS * N_PISTON_GAUSS * PISTON_STRIDE
 
 D = IntEnum(
     "D",
@@ -105,6 +113,23 @@ def _moment(x, z, fx, fz, x_cg, z_cg):
 
 @numba.njit(cache=True)
 def forces_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, p, diag):
+    """Quasi-steady forces at one state: :func:`forces_rates_kernel` with q = eta-dots = 0."""
+    return forces_rates_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, 0.0, 0.0, 0.0, p, diag)
+
+
+@numba.njit(cache=True)
+def _piston_pressure(p_i, rho_i, a_i, v_n, gamma):
+    """Local piston theory p = p_i [1 + (g-1)/2 v_n/a_i]^(2g/(g-1)) (MODEL_NOTES §2.7); vacuum floor."""
+    if p_i <= 0.0:
+        return 0.0
+    base = 1.0 + 0.5 * (gamma - 1.0) * v_n / a_i
+    if base <= 0.0:
+        return 0.0
+    return p_i * base ** (2.0 * gamma / (gamma - 1.0))
+
+
+@numba.njit(cache=True)
+def forces_rates_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, q, eta_f_dot, eta_a_dot, p, diag):
     """Forces, moment and generalised forces at one state (compiled; never raises).
 
     Parameters
@@ -121,6 +146,8 @@ def forces_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, p, diag):
         Elevator deflection, trailing edge down + [rad].
     phi : float
         Fuel equivalence ratio [-].
+    q, eta_f_dot, eta_a_dot : float
+        Pitch rate [rad/s] and modal rates; they act only through the optional piston-theory terms.
     p : ndarray
         Parameter vector from :func:`pack_parameters`.
     diag : ndarray
@@ -332,6 +359,56 @@ def forces_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, p, diag):
         my += _moment(p[P.X_ELEV], p[P.Z_ELEV], gx, gz, x_cg, z_cg)
         shear_total += s
 
+    # 8. optional local piston theory on the panels and the elevator (MODEL_NOTES §2.7)
+    if p[P.OPT_PISTON] > 0.5 and (q != 0.0 or eta_f_dot != 0.0 or eta_a_dot != 0.0):
+        panel_p = (p_uf, p_ua, p1, p_nf, p_na, 0.0)
+        panel_t = (t_uf, t_ua, t1, t_nf, t_na, 0.0)
+        for k in range(N_PISTON_PANELS * N_PISTON_GAUSS):
+            j = PISTON_START + k * PISTON_STRIDE
+            x, z, nx, nz = p[j], p[j + 1], p[j + 2], p[j + 3]
+            panel = int(p[j + 8])
+            if panel == N_PISTON_PANELS - 1:  # aftbody: local p(s), isentropic from the nozzle exit
+                pk = p_inf + aftbody_gauge_pressure(p_e, p_inf, p[j + 7], model)
+                tk = t_e * (pk / p_e) ** ((gam - 1.0) / gam)
+            else:
+                pk = panel_p[panel]
+                tk = panel_t[panel]
+            if pk <= 0.0 or tk <= 0.0:
+                continue
+            rate = eta_f_dot if p[j + 6] < 0.5 else eta_a_dot
+            vx = q * (z - z_cg)  # rigid pitch (nose up +) in x-aft/z-up axes, plus the beam's modal velocity
+            vz = -q * (x - x_cg) + p[j + 4] * rate
+            dp = (
+                _piston_pressure(pk, pk / (r_gas * tk), math.sqrt(gam * r_gas * tk), vx * nx + vz * nz, gam)
+                - pk
+            )
+            gx, gz = -dp * p[j + 5] * nx, -dp * p[j + 5] * nz
+            fx += gx
+            fz += gz
+            my += _moment(x, z, gx, gz, x_cg, z_cg)
+            if p[j + 6] < 0.5:
+                n_f += gz * p[j + 4]
+            else:
+                n_a += gz * p[j + 4]
+        # elevator: both faces of the plate at its centre, moving with the aft beam
+        x, z = p[P.X_ELEV], p[P.Z_ELEV]
+        vx = q * (z - z_cg)
+        vz = -q * (x - x_cg) + p[P.PHI_A_ELEV] * eta_a_dot
+        ux, uz = math.sin(de_eff), math.cos(de_eff)  # upper-face outward normal
+        v_up = vx * ux + vz * uz
+        dpl = _piston_pressure(p_el, p_el / (r_gas * t_el), math.sqrt(gam * r_gas * t_el), -v_up, gam) - p_el
+        dpu = 0.0
+        if p_eu > 0.0:
+            dpu = (
+                _piston_pressure(p_eu, p_eu / (r_gas * t_eu), math.sqrt(gam * r_gas * t_eu), v_up, gam) - p_eu
+            )
+        df = (dpl - dpu) * s_cs
+        gx, gz = df * ux, df * uz
+        fx += gx
+        fz += gz
+        my += _moment(x, z, gx, gz, x_cg, z_cg)
+        n_a += gz * p[P.PHI_A_ELEV]
+
     # 9. wind axes: D along (cos a, sin a), L along (-sin a, cos a)
     ca = math.cos(alpha)
     sa = math.sin(alpha)
@@ -380,6 +457,9 @@ class ForceOptions:
         Wall temperature for the Eckert reference temperature [K] (choice: 1000 K, MODEL_NOTES §2.6).
     elevator_local_slope : bool
         Elevator incidence uses the aft-beam slope at x_cs (True) or the tip slope (False) (§1.3).
+    piston_theory : bool
+        Add local piston-theory pressures from the pitch rate and the modal rates (§2.7, Oppenheimer &
+        Doman 2006). Default False: the paper's force table has no q or eta-dot argument.
     """
 
     inlet_turning: bool = True
@@ -387,6 +467,7 @@ class ForceOptions:
     viscous: bool = False
     wall_temperature: float = 1000.0
     elevator_local_slope: bool = True
+    piston_theory: bool = False
 
     def __post_init__(self) -> None:
         if self.aftbody_model not in ("chavez-schmidt", "linear"):
@@ -459,7 +540,34 @@ def pack_parameters(vehicle: Vehicle | None = None, options: ForceOptions | None
     p[P.OPT_VISCOUS] = float(options.viscous)
     p[P.T_WALL] = options.wall_temperature
     p[P.OPT_ELEVATOR_LOCAL_SLOPE] = float(options.elevator_local_slope)
+    p[P.OPT_PISTON] = float(options.piston_theory)
+    p[PISTON_START:] = _piston_nodes(g, fore, aft).ravel()
     return p
+
+
+def _piston_nodes(g, fore, aft) -> np.ndarray:
+    """Gauss nodes of the piston-theory panels, rows (x, z, n_x, n_z, phi, w*len, beam, s/l, panel)."""
+    x_cg = g.cg[0]
+    z_cowl = g.cowl_lip[1]
+    panels = (  # (start, end, outward normal, beam: 0 fore / 1 aft), in the kernel's panel order
+        (g.nose, g.upper_at_cg, g.n_upper, 0),
+        (g.upper_at_cg, g.trailing_edge, g.n_upper, 1),
+        (g.nose, g.ramp_end, g.n_lower_forebody, 0),
+        (g.cowl_lip, (x_cg, z_cowl), g.n_nacelle, 0),
+        ((x_cg, z_cowl), g.cowl_trailing_edge, g.n_nacelle, 1),
+        (g.aftbody_start, g.trailing_edge, g.n_aftbody, 1),
+    )
+    t, w = np.polynomial.legendre.leggauss(N_PISTON_GAUSS)
+    t = 0.5 * (t + 1.0)
+    rows = []
+    for i, (a, b, n, beam) in enumerate(panels):
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        length = float(np.hypot(*(b - a)))
+        for tk, wk in zip(t, w, strict=True):
+            x, z = a + tk * (b - a)
+            mode = fore.shape(x_cg - x) if beam == 0 else aft.shape(x - x_cg)
+            rows.append((x, z, n[0], n[1], mode, 0.5 * wk * length, beam, tk, i))
+    return np.array(rows, dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -519,8 +627,13 @@ class ForceModel:
         delta_e: float = 0.0,
         phi: float = 0.0,
         diagnostics: bool = False,
+        q: float = 0.0,
+        eta_f_dot: float = 0.0,
+        eta_a_dot: float = 0.0,
     ) -> Forces:
         """L, D, M_y, T, N_f, N_a at one state (angles in radians).
+
+        The rates ``q`` [rad/s], ``eta_f_dot``, ``eta_a_dot`` matter only with ``piston_theory`` on.
 
         Raises
         ------
@@ -533,7 +646,8 @@ class ForceModel:
         """
         args = (altitude_m, velocity_m_s, alpha, eta_f, eta_a, delta_e, phi)
         diag = np.full(N_DIAG, np.nan)
-        *out, status = forces_kernel(*(float(a) for a in args), self.params, diag)
+        rates = (float(q), float(eta_f_dot), float(eta_a_dot))
+        *out, status = forces_rates_kernel(*(float(a) for a in args), *rates, self.params, diag)
         if status != OK:
             names = ("altitude_m", "velocity_m_s", "alpha", "eta_f", "eta_a", "delta_e", "phi")
             state = ", ".join(f"{n}={a:.6g}" for n, a in zip(names, args, strict=True))
