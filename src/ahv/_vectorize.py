@@ -4,7 +4,8 @@ A scalar kernel has the signature ``kernel(x0, ..., x{n_in-1}, *params) -> (r0, 
 :func:`array_loop` generates (once per kernel, compiled lazily on first call) an njit loop that applies the
 kernel element-wise over flat float64 arrays. :func:`apply` broadcasts the inputs, runs the loop, and
 returns float results for scalar inputs and arrays otherwise, together with the status array, so the
-vectorised and kernel paths are the same machine code and agree exactly.
+vectorised and kernel paths are the same machine code and agree exactly. :func:`evaluate` does the same for
+a public function and raises its named exception for the first element whose status is not ``OK``.
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ from functools import cache
 
 import numba
 import numpy as np
+
+from ahv.errors import raise_for_status
 
 
 @cache
@@ -65,3 +68,25 @@ def apply(
     else:
         results = tuple(out[j].reshape(shape) for j in range(n_out))
     return results, status.reshape(shape), tuple(arrays)
+
+
+def evaluate(
+    kernel: Callable,
+    function: str,
+    inputs: dict,
+    params: tuple,
+    n_out: int,
+    messages: dict,
+    extra: dict | None = None,
+) -> tuple[float | np.ndarray, ...]:
+    """Evaluate ``kernel`` over the broadcast ``inputs`` (see :func:`apply`) and raise on a bad status.
+
+    ``inputs`` maps argument names to the array_like arguments (in kernel order); ``messages`` and
+    ``function`` go to :func:`ahv.errors.raise_for_status`, whose message fields are the broadcast inputs
+    (0-d arrays as floats, so scalar calls format like array elements) plus the ``extra`` values.
+    Returns the ``n_out`` results.
+    """
+    results, status, arrays = apply(kernel, tuple(inputs.values()), params, n_out)
+    named = {k: (float(a) if a.ndim == 0 else a) for k, a in zip(inputs, arrays, strict=True)}
+    raise_for_status(status, function, {**named, **(extra or {})}, messages)
+    return results

@@ -23,7 +23,7 @@ import numpy as np
 
 from ahv import _vectorize
 from ahv.constants import G0, GAMMA, M0_AIR, P0_SEA_LEVEL, R_EARTH_US76, R_STAR, T0_SEA_LEVEL
-from ahv.errors import ABOVE_RANGE, BELOW_RANGE, NONFINITE, OK, raise_for_status
+from ahv.errors import ABOVE_RANGE, BELOW_RANGE, NONFINITE, OK
 
 Z_MIN_M = -5_000.0
 """Lowest geometric altitude of the model [m] (US-1976 lower boundary)."""
@@ -166,6 +166,5 @@ def us1976(altitude_m: float | np.ndarray) -> AtmosphereState:
     >>> round(us1976(26_000.0).temperature, 3)
     222.544
     """
-    (t, p, rho, a, h), status, (z,) = _vectorize.apply(us1976_kernel, (altitude_m,), (), 5)
-    raise_for_status(status, "us1976", {"altitude_m": z}, _MESSAGES)
-    return AtmosphereState(t, p, rho, a, h)
+    res = _vectorize.evaluate(us1976_kernel, "us1976", {"altitude_m": altitude_m}, (), 5, _MESSAGES)
+    return AtmosphereState(*res)

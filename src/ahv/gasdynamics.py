@@ -40,7 +40,6 @@ from ahv.errors import (
     OK,
     EnvelopeError,
     NonFiniteInputError,
-    raise_for_status,
 )
 
 __all__ = [
@@ -888,11 +887,6 @@ def _fmt(value) -> str:
     return f"{float(value):.10g}"
 
 
-def _named(**arrays):
-    """Error-message inputs: 0-d arrays (scalar calls) as floats, so they format like array elements."""
-    return {k: (float(v) if np.ndim(v) == 0 else v) for k, v in arrays.items()}
-
-
 def _check_gamma(gamma: float, function: str) -> float:
     """Validate the ratio of specific heats (a scalar parameter, not broadcast)."""
     g = float(gamma)
@@ -966,17 +960,19 @@ def oblique_shock(mach, theta, gamma: float = GAMMA) -> ObliqueShock:
     (15.427, 5.1171)
     """
     g = _check_gamma(gamma, "oblique_shock")
-    res, status, (m, t) = _vectorize.apply(oblique_shock_kernel, (mach, theta), (g,), 6)
-    raise_for_status(
-        status,
+    res = _vectorize.evaluate(
+        oblique_shock_kernel,
         "oblique_shock",
-        _named(mach=m, theta=t, gamma=g),
+        {"mach": mach, "theta": theta},
+        (g,),
+        6,
         {
             NONFINITE: "inputs must be finite, got mach={mach}, theta={theta}",
             BELOW_RANGE: _oblique_below,
             DETACHED: _oblique_detached,
             ABOVE_RANGE: "mach={mach} is too large: the theta-beta-M discriminant overflows",
         },
+        {"gamma": g},
     )
     return ObliqueShock(*res)
 
@@ -1013,11 +1009,12 @@ def max_deflection(mach, gamma: float = GAMMA):
     34.0734
     """
     g = _check_gamma(gamma, "max_deflection")
-    (res,), status, (m,) = _vectorize.apply(max_deflection_kernel, (mach,), (g,), 1)
-    raise_for_status(
-        status,
+    (res,) = _vectorize.evaluate(
+        max_deflection_kernel,
         "max_deflection",
-        _named(mach=m),
+        {"mach": mach},
+        (g,),
+        1,
         {
             NONFINITE: "mach={mach} must be finite",
             BELOW_RANGE: "mach={mach} must be >= 1",
@@ -1059,11 +1056,12 @@ def normal_shock(mach, gamma: float = GAMMA) -> NormalShock:
     (0.57735, 4.5)
     """
     g = _check_gamma(gamma, "normal_shock")
-    res, status, (m,) = _vectorize.apply(normal_shock_kernel, (mach,), (g,), 5)
-    raise_for_status(
-        status,
+    res = _vectorize.evaluate(
+        normal_shock_kernel,
         "normal_shock",
-        _named(mach=m),
+        {"mach": mach},
+        (g,),
+        5,
         {
             NONFINITE: "mach={mach} must be finite",
             BELOW_RANGE: "mach={mach} must be >= 1 for a normal shock",
@@ -1116,11 +1114,12 @@ def prandtl_meyer(mach, gamma: float = GAMMA):
     26.3798
     """
     g = _check_gamma(gamma, "prandtl_meyer")
-    (res,), status, (m,) = _vectorize.apply(prandtl_meyer_kernel, (mach,), (g,), 1)
-    raise_for_status(
-        status,
+    (res,) = _vectorize.evaluate(
+        prandtl_meyer_kernel,
         "prandtl_meyer",
-        _named(mach=m),
+        {"mach": mach},
+        (g,),
+        1,
         {NONFINITE: "mach={mach} must be finite", BELOW_RANGE: "mach={mach} must be >= 1"},
     )
     return res
@@ -1161,11 +1160,12 @@ def mach_from_prandtl_meyer(nu, gamma: float = GAMMA):
     g = _check_gamma(gamma, "mach_from_prandtl_meyer")
     nu_max = _fmt(_nu_max(g))
     valid = "[0, " + nu_max + ") rad"
-    (res,), status, (n,) = _vectorize.apply(mach_from_prandtl_meyer_kernel, (nu,), (g,), 1)
-    raise_for_status(
-        status,
+    (res,) = _vectorize.evaluate(
+        mach_from_prandtl_meyer_kernel,
         "mach_from_prandtl_meyer",
-        _named(nu=n),
+        {"nu": nu},
+        (g,),
+        1,
         {
             NONFINITE: "nu={nu} must be finite",
             BELOW_RANGE: "nu={nu} rad must be >= 0 (valid range " + valid + ")",
@@ -1225,16 +1225,18 @@ def prandtl_meyer_expansion(mach1, dtheta, gamma: float = GAMMA) -> PrandtlMeyer
     8.1721
     """
     g = _check_gamma(gamma, "prandtl_meyer_expansion")
-    res, status, (m, d) = _vectorize.apply(prandtl_meyer_expansion_kernel, (mach1, dtheta), (g,), 3)
-    raise_for_status(
-        status,
+    res = _vectorize.evaluate(
+        prandtl_meyer_expansion_kernel,
         "prandtl_meyer_expansion",
-        _named(mach1=m, dtheta=d, gamma=g),
+        {"mach1": mach1, "dtheta": dtheta},
+        (g,),
+        3,
         {
             NONFINITE: "inputs must be finite, got mach1={mach1}, dtheta={dtheta}",
             BELOW_RANGE: _expansion_below,
             ABOVE_RANGE: _expansion_above,
         },
+        {"gamma": g},
     )
     return PrandtlMeyerExpansion(*res)
 
@@ -1271,11 +1273,12 @@ def isentropic(mach, gamma: float = GAMMA) -> Isentropic:
     0.127805
     """
     g = _check_gamma(gamma, "isentropic")
-    res, status, (m,) = _vectorize.apply(isentropic_kernel, (mach,), (g,), 3)
-    raise_for_status(
-        status,
+    res = _vectorize.evaluate(
+        isentropic_kernel,
         "isentropic",
-        _named(mach=m),
+        {"mach": mach},
+        (g,),
+        3,
         {NONFINITE: "mach={mach} must be finite", BELOW_RANGE: "mach={mach} must be >= 0"},
     )
     return Isentropic(*res)
@@ -1313,11 +1316,12 @@ def area_ratio(mach, gamma: float = GAMMA):
     1.6875
     """
     g = _check_gamma(gamma, "area_ratio")
-    (res,), status, (m,) = _vectorize.apply(area_ratio_kernel, (mach,), (g,), 1)
-    raise_for_status(
-        status,
+    (res,) = _vectorize.evaluate(
+        area_ratio_kernel,
         "area_ratio",
-        _named(mach=m),
+        {"mach": mach},
+        (g,),
+        1,
         {
             NONFINITE: "mach={mach} must be finite",
             BELOW_RANGE: "mach={mach} must be > 0",
@@ -1361,11 +1365,12 @@ def mach_from_area_ratio(ratio, supersonic: bool = True, gamma: float = GAMMA):
     (2.0, 0.372244)
     """
     g = _check_gamma(gamma, "mach_from_area_ratio")
-    (res,), status, (r,) = _vectorize.apply(mach_from_area_ratio_kernel, (ratio,), (bool(supersonic), g), 1)
-    raise_for_status(
-        status,
+    (res,) = _vectorize.evaluate(
+        mach_from_area_ratio_kernel,
         "mach_from_area_ratio",
-        _named(ratio=r),
+        {"ratio": ratio},
+        (bool(supersonic), g),
+        1,
         {
             NONFINITE: "ratio={ratio} must be finite",
             NO_SOLUTION: "ratio={ratio} must be >= 1 (A/A* has its minimum 1 at M = 1)",
@@ -1407,11 +1412,12 @@ def rayleigh(mach, gamma: float = GAMMA) -> Rayleigh:
     (0.79339, 0.36364)
     """
     g = _check_gamma(gamma, "rayleigh")
-    res, status, (m,) = _vectorize.apply(rayleigh_kernel, (mach,), (g,), 5)
-    raise_for_status(
-        status,
+    res = _vectorize.evaluate(
+        rayleigh_kernel,
         "rayleigh",
-        _named(mach=m),
+        {"mach": mach},
+        (g,),
+        5,
         {
             NONFINITE: "mach={mach} must be finite",
             BELOW_RANGE: "mach={mach} must be > 0 (rho/rho* is infinite at M = 0)",
@@ -1453,11 +1459,12 @@ def rayleigh_total_temperature_ratio(mach, gamma: float = GAMMA):
     1.0
     """
     g = _check_gamma(gamma, "rayleigh_total_temperature_ratio")
-    (res,), status, (m,) = _vectorize.apply(rayleigh_total_temperature_ratio_kernel, (mach,), (g,), 1)
-    raise_for_status(
-        status,
+    (res,) = _vectorize.evaluate(
+        rayleigh_total_temperature_ratio_kernel,
         "rayleigh_total_temperature_ratio",
-        _named(mach=m),
+        {"mach": mach},
+        (g,),
+        1,
         {
             NONFINITE: "mach={mach} must be finite",
             BELOW_RANGE: "mach={mach} must be >= 0",
@@ -1515,13 +1522,12 @@ def mach_from_rayleigh_total_temperature_ratio(ratio, supersonic: bool = True, g
     else:
         valid = "T0/T0* must lie in [0, 1] on the subsonic branch"
         low = "ratio={ratio} must be >= 0; " + valid
-    (res,), status, (r,) = _vectorize.apply(
-        mach_from_rayleigh_total_temperature_ratio_kernel, (ratio,), (bool(supersonic), g), 1
-    )
-    raise_for_status(
-        status,
+    (res,) = _vectorize.evaluate(
+        mach_from_rayleigh_total_temperature_ratio_kernel,
         "mach_from_rayleigh_total_temperature_ratio",
-        _named(ratio=r),
+        {"ratio": ratio},
+        (bool(supersonic), g),
+        1,
         {
             NONFINITE: "ratio={ratio} must be finite",
             CHOKED: "ratio={ratio} exceeds 1: heat addition beyond thermal choking; " + valid,
