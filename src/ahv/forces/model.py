@@ -231,11 +231,15 @@ def forces_rates_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, q, eta_f_dot, e
     l_f = p[P.L_F]
     phi_lf = -tau1l - dtf
     theta_bow = alpha - phi_lf
-    beta, pr1, _, tr1, mach1, _, st = oblique_shock_kernel(mach, theta_bow, gam)
+    if theta_bow > 0.0:
+        beta, pr1, _, tr1, mach1, _, st = oblique_shock_kernel(mach, theta_bow, gam)
+        p1 = p_inf * pr1
+        t1 = t_inf * tr1
+    else:  # the ramp expands the flow (alpha < -tau1l): region 1 behind a fan led by the Mach line
+        beta = math.asin(1.0 / mach) if mach >= 1.0 else nan
+        mach1, p1, t1, st = turn_kernel(mach, p_inf, t_inf, theta_bow, gam)
     if st != OK:
         return nan, nan, nan, nan, nan, nan, st
-    p1 = p_inf * pr1
-    t1 = t_inf * tr1
     len_lf = l_f / math.cos(tau1l)
     gx, gz = _panel_force(p1 - p_inf, len_lf, phi_lf, True)
     fx += gx

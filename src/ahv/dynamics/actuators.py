@@ -1,0 +1,82 @@
+"""Second-order elevator and fuel actuators with position and rate limits (paper Eq. 5, Table 5).
+
+    delta_e'' = w_e^2 (delta_ec - delta_e) - 2 zeta_e w_e delta_e'
+    Phi''     = w_P^2 (Phi_c - Phi)        - 2 zeta_P w_P Phi'
+
+State per actuator: (position, rate). Limits (choice: the usual Simulink-style realisation, documented
+because Eq. 5 states none): the command is clipped to the position limits; the position moves at the rate
+clipped to the rate limit, and not at all past a position limit; the rate state stops integrating while it
+is beyond its limit (anti-windup). Starting inside the limits, position and rate stay inside them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numba
+import numpy as np
+
+from ahv.errors import ConfigError
+from ahv.units import DEG
+
+ACTUATOR_STATE_NAMES = ("delta_e", "delta_e_dot", "phi", "phi_dot")
+ACTUATOR_STATE_UNITS = ("rad", "rad/s", "-", "1/s")
+
+
+@dataclass(frozen=True)
+class ActuatorParams:
+    """Paper Table 5 defaults (SI: radians)."""
+
+    omega_e: float = 80.0
+    zeta_e: float = 1.0
+    delta_e_min: float = -30.0 * DEG
+    delta_e_max: float = 30.0 * DEG
+    delta_e_rate_max: float = 100.0 * DEG
+    omega_phi: float = 6.2
+    zeta_phi: float = 1.0
+    phi_min: float = 0.0
+    phi_max: float = 0.55
+    phi_rate_max: float = 5.0
+
+    def __post_init__(self) -> None:
+        for name, value in asdict(self).items():
+            if not math.isfinite(value):
+                raise ConfigError(f"ActuatorParams.{name}={value} must be finite")
+        for name in ("omega_e", "zeta_e", "delta_e_rate_max", "omega_phi", "zeta_phi", "phi_rate_max"):
+            if getattr(self, name) <= 0:
+                raise ConfigError(f"ActuatorParams.{name}={getattr(self, name)} must be > 0")
+        if not self.delta_e_min < self.delta_e_max:
+            raise ConfigError(
+                f"ActuatorParams: delta_e_min={self.delta_e_min} must be < delta_e_max={self.delta_e_max}"
+            )
+        if not self.phi_min < self.phi_max:
+            raise ConfigError(f"ActuatorParams: phi_min={self.phi_min} must be < phi_max={self.phi_max}")
+
+    def to_array(self) -> np.ndarray:
+        """(omega, zeta, min, max, rate_max) for the elevator then the fuel actuator."""
+        return np.array(
+            [self.omega_e, self.zeta_e, self.delta_e_min, self.delta_e_max, self.delta_e_rate_max,
+             self.omega_phi, self.zeta_phi, self.phi_min, self.phi_max, self.phi_rate_max]
+        )  # fmt: skip
+
+
+@numba.njit(cache=True)
+def _second_order(pos, rate, cmd, omega, zeta, lo, hi, rate_max):
+    """(d pos/dt, d rate/dt) of one rate- and position-limited second-order actuator."""
+    c = min(max(cmd, lo), hi)
+    r = min(max(rate, -rate_max), rate_max)
+    if (pos >= hi and r > 0.0) or (pos <= lo and r < 0.0):
+        r = 0.0
+    acc = omega * omega * (c - pos) - 2.0 * zeta * omega * r
+    if (rate >= rate_max and acc > 0.0) or (rate <= -rate_max and acc < 0.0):
+        acc = 0.0
+    return r, acc
+
+
+@numba.njit(cache=True)
+def actuator_rhs_kernel(xa, cmd, ap, out):
+    """Derivatives of the actuator states ``xa`` = (delta_e, delta_e_dot, Phi, Phi_dot) for commands
+    ``cmd`` = (delta_ec, Phi_c); ``ap`` from :meth:`ActuatorParams.to_array`."""
+    out[0], out[1] = _second_order(xa[0], xa[1], cmd[0], ap[0], ap[1], ap[2], ap[3], ap[4])
+    out[2], out[3] = _second_order(xa[2], xa[3], cmd[1], ap[5], ap[6], ap[7], ap[8], ap[9])

@@ -1,0 +1,295 @@
+"""Equations of motion: rigid (paper Eq. 33), weak coupling (Eq. 1) and strong coupling (Eq. 2-4).
+
+All three models share one state vector (:data:`STATE_NAMES`), so their trims, linearisations and
+simulations line up; the rigid model keeps the four modal states at zero (their derivatives are zero).
+
+    x = [V, alpha, q, h, theta, eta_f, eta_f_dot, eta_a, eta_a_dot],   u = [delta_e, Phi]
+
+One compiled right-hand side, :func:`rhs_kernel`, serves every model (selected by an integer), so callers
+compose it statically and numba's cache is reused (ARCHITECTURE.md §3). Forces come from the force model,
+directly (``forces_kernel``) or through the 7-D table (``table_lookup_kernel``), selected by
+``dp[DP.FORCE_SOURCE]``; perturbation factors on T, D, M_y (paper Eq. 59) are part of the parameters.
+
+Reading notes settled here (MODEL_NOTES §5), each an explicit option of :class:`DynamicsOptions`:
+
+* the alpha equation uses ``+ g cos(gamma)/V`` (standard; the paper prints ``+ g sin(gamma)/V``, which
+  cannot trim level flight) — ``alpha_gravity="cos"`` (default) or ``"paper"``;
+* gravity in Eq. (2) appears on both sides as printed; it is counted once (in F_x, F_z) by default —
+  ``strong_gravity="once"`` or ``"printed"``;
+* the relative sign of psi_a and psi_f (``psi_a_sign=+1`` as printed, or -1 from the kinetic energy);
+* Eq. (33) omits the centripetal term in V-dot, which Eq. (2)'s F_x contains
+  (``v_centripetal=False`` as printed for rigid/weak).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from enum import IntEnum
+
+import numba
+import numpy as np
+
+from ahv.constants import G0, R_EARTH_US76
+from ahv.errors import NONFINITE, OK, ConfigError
+from ahv.forces.model import forces_rates_kernel
+from ahv.table import table_lookup_kernel
+
+STATE_NAMES = ("V", "alpha", "q", "h", "theta", "eta_f", "eta_f_dot", "eta_a", "eta_a_dot")
+STATE_UNITS = ("m/s", "rad", "rad/s", "m", "rad", "-", "1/s", "-", "1/s")
+INPUT_NAMES = ("delta_e", "phi")
+INPUT_UNITS = ("rad", "-")
+N_STATES = len(STATE_NAMES)
+
+
+class S(IntEnum):
+    """Index of each state in :data:`STATE_NAMES`."""
+
+    V = 0
+    ALPHA = 1
+    Q = 2
+    H = 3
+    THETA = 4
+    ETA_F = 5
+    ETA_F_DOT = 6
+    ETA_A = 7
+    ETA_A_DOT = 8
+
+
+class Model(IntEnum):
+    """Dynamic model selector."""
+
+    RIGID = 0
+    WEAK = 1
+    STRONG = 2
+
+
+MODEL_STATES = {
+    Model.RIGID: STATE_NAMES[:5],
+    Model.WEAK: STATE_NAMES,
+    Model.STRONG: STATE_NAMES,
+}
+"""States that carry dynamics in each model (the rigid model's modal states stay at zero)."""
+
+DP = IntEnum(
+    "DP",
+    [
+        "M", "IY", "G", "R_E", "OMEGA_F", "OMEGA_A", "ZETA_F", "ZETA_A",
+        "LAMBDA_F", "LAMBDA_A", "PSI_F", "PSI_A",
+        "ALPHA_GRAVITY_PAPER", "STRONG_GRAVITY_TWICE", "V_CENTRIPETAL", "FORCE_SOURCE", "TABLE_POLICY",
+        "K_T", "K_D", "K_M",
+    ],
+    start=0,
+)  # fmt: skip
+N_DP = len(DP)
+
+
+@numba.njit(cache=True)
+def forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data):
+    """(L, D, M_y, T, N_f, N_a, status) at state ``x`` and input ``u``, scaled by the Eq. (59) factors."""
+    if dp[DP.FORCE_SOURCE] > 0.5:
+        lift, drag, mom, thrust, n_f, n_a, st = table_lookup_kernel(
+            x[S.H], x[S.V], x[S.ALPHA], x[S.ETA_F], x[S.ETA_A], u[0], u[1],
+            tab_start, tab_step, tab_n, tab_data, int(dp[DP.TABLE_POLICY]),
+        )  # fmt: skip
+    else:
+        lift, drag, mom, thrust, n_f, n_a, st = forces_rates_kernel(
+            x[S.H], x[S.V], x[S.ALPHA], x[S.ETA_F], x[S.ETA_A], u[0], u[1],
+            x[S.Q], x[S.ETA_F_DOT], x[S.ETA_A_DOT], fp, np.empty(0),
+        )  # fmt: skip
+    return lift, dp[DP.K_D] * drag, dp[DP.K_M] * mom, dp[DP.K_T] * thrust, n_f, n_a, st
+
+
+@numba.njit(cache=True)
+def rhs_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out):
+    """State derivative of the rigid (0), weak (1) or strong (2) model; writes ``out``, returns a status.
+
+    Parameters
+    ----------
+    model : int
+        :class:`Model` value.
+    x : ndarray (9,)
+        State, layout :data:`STATE_NAMES` (SI, radians).
+    u : ndarray (2,)
+        Inputs (delta_e [rad], Phi [-]).
+    fp : ndarray
+        Force-model parameters (:func:`ahv.forces.model.pack_parameters`).
+    dp : ndarray
+        Dynamics parameters (layout :class:`DP`, from :func:`pack_dynamics`).
+    tab_start, tab_step, tab_n, tab_data : ndarray
+        Force-table axes and data (empty arrays with the direct force source).
+    out : ndarray (9,)
+        Receives dx/dt.
+
+    Notes
+    -----
+    Rigid, paper Eq. (33) with the g cos(gamma)/V correction; weak, Eq. (1); strong, Eq. (2)-(4) solved as
+    the 5x5 linear system of MODEL_NOTES §5.3 for (U-dot, W-dot, q-dot, eta_f-ddot, eta_a-ddot).
+    """
+    for i in range(N_STATES):
+        if not math.isfinite(x[i]):
+            return NONFINITE
+    lift, drag, mom, thrust, n_f, n_a, st = forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data)
+    if st != OK:
+        return st
+    m = dp[DP.M]
+    g = dp[DP.G]
+    v = x[S.V]
+    alpha = x[S.ALPHA]
+    q = x[S.Q]
+    h = x[S.H]
+    theta = x[S.THETA]
+    gamma = theta - alpha
+    rr = dp[DP.R_E] + h
+    out[S.H] = v * math.sin(gamma)
+    out[S.THETA] = q
+    eta_f, eta_f_dot, eta_a, eta_a_dot = x[S.ETA_F], x[S.ETA_F_DOT], x[S.ETA_A], x[S.ETA_A_DOT]
+    wf, wa = dp[DP.OMEGA_F], dp[DP.OMEGA_A]
+    zf, za = dp[DP.ZETA_F], dp[DP.ZETA_A]
+    if model != 2:
+        vdot = (thrust * math.cos(alpha) - drag) / m - g * math.sin(gamma)
+        if dp[DP.V_CENTRIPETAL] > 0.5:
+            vdot += v * v / rr * math.sin(gamma)
+        grav = g * math.sin(gamma) if dp[DP.ALPHA_GRAVITY_PAPER] > 0.5 else g * math.cos(gamma)
+        out[S.V] = vdot
+        out[S.ALPHA] = q - (lift + thrust * math.sin(alpha)) / (m * v) + grav / v - v * math.cos(gamma) / rr
+        out[S.Q] = mom / dp[DP.IY]
+        if model == 0:
+            out[S.ETA_F] = 0.0
+            out[S.ETA_F_DOT] = 0.0
+            out[S.ETA_A] = 0.0
+            out[S.ETA_A_DOT] = 0.0
+        else:
+            out[S.ETA_F] = eta_f_dot
+            out[S.ETA_F_DOT] = -2.0 * zf * wf * eta_f_dot - wf * wf * eta_f + n_f
+            out[S.ETA_A] = eta_a_dot
+            out[S.ETA_A_DOT] = -2.0 * za * wa * eta_a_dot - wa * wa * eta_a + n_a
+        return OK
+
+    # strong coupling, body axes (x forward, z down): U = V cos a, W = V sin a (paper Eq. 3)
+    uu = v * math.cos(alpha)
+    ww = v * math.sin(alpha)
+    ax = lift * math.sin(alpha) - drag * math.cos(alpha)
+    az = -(lift * math.cos(alpha) + drag * math.sin(alpha))
+    g_eff = m * (g - v * v / rr)  # weight less the centripetal relief (paper's F_x, F_z)
+    fx = ax + thrust - g_eff * math.sin(theta)
+    fz = az + g_eff * math.cos(theta)
+    if dp[DP.STRONG_GRAVITY_TWICE] > 0.5:  # as printed: m g sin(theta), -m g cos(theta) also on the LHS
+        fx -= m * g * math.sin(theta)
+        fz += m * g * math.cos(theta)
+    lf, la = dp[DP.LAMBDA_F], dp[DP.LAMBDA_A]
+    pf, pa = dp[DP.PSI_F], dp[DP.PSI_A]
+    lam = la * eta_a + lf * eta_f
+    a = np.zeros((5, 5))
+    b = np.empty(5)
+    a[0, 0] = m
+    a[0, 2] = lam
+    a[1, 1] = m
+    a[1, 3] = lf
+    a[1, 4] = la
+    a[2, 0] = lam
+    a[2, 2] = dp[DP.IY] + eta_a * eta_a + eta_f * eta_f
+    a[2, 3] = -pf
+    a[2, 4] = -pa
+    a[3, 1] = lf
+    a[3, 2] = -pf
+    a[3, 3] = 1.0
+    a[4, 1] = la
+    a[4, 2] = -pa
+    a[4, 4] = 1.0
+    b[0] = fx - m * q * ww - 2.0 * q * (la * eta_a_dot + lf * eta_f_dot)
+    b[1] = fz + m * q * uu + q * q * lam
+    b[2] = mom - q * ww * lam - 2.0 * q * (eta_a * eta_a_dot + eta_f * eta_f_dot)
+    b[3] = n_f + q * uu * lf - 2.0 * zf * wf * eta_f_dot - (wf * wf - q * q) * eta_f
+    b[4] = n_a + q * uu * la - 2.0 * za * wa * eta_a_dot - (wa * wa - q * q) * eta_a
+    acc = np.linalg.solve(a, b)
+    udot, wdot = acc[0], acc[1]
+    out[S.V] = (uu * udot + ww * wdot) / v  # paper Eq. (4)
+    out[S.ALPHA] = (uu * wdot - ww * udot) / (v * v)
+    out[S.Q] = acc[2]
+    out[S.ETA_F] = eta_f_dot
+    out[S.ETA_F_DOT] = acc[3]
+    out[S.ETA_A] = eta_a_dot
+    out[S.ETA_A_DOT] = acc[4]
+    return OK
+
+
+@dataclass(frozen=True)
+class DynamicsOptions:
+    """Reading choices of the paper's EOM (MODEL_NOTES §5), each measurable on paper Table 2.
+
+    Attributes
+    ----------
+    alpha_gravity : str
+        ``"cos"`` (default): alpha-dot contains + g cos(gamma)/V; ``"paper"``: + g sin(gamma)/V as printed.
+    strong_gravity : str
+        ``"once"`` (default): gravity only in F_x, F_z of Eq. (2); ``"printed"``: also on the left side.
+    psi_a_sign : int
+        +1 (default, as printed) or -1: the sign of psi_a relative to psi_f in Eq. (2).
+    v_centripetal : bool
+        Add V^2 sin(gamma)/(R_e + h) to V-dot of the rigid and weak models (Eq. 33 omits it; Eq. 2 has it).
+    earth_radius : float
+        R_e in the centripetal terms [m]; default the US-1976 r0 = 6 356 766 m (MODEL_NOTES §0 choice).
+    gravity : float
+        g [m/s^2]; default the standard 9.80665.
+    """
+
+    alpha_gravity: str = "cos"
+    strong_gravity: str = "once"
+    psi_a_sign: int = 1
+    v_centripetal: bool = False
+    earth_radius: float = R_EARTH_US76
+    gravity: float = G0
+
+    def __post_init__(self) -> None:
+        if self.alpha_gravity not in ("cos", "paper"):
+            raise ConfigError(
+                f"DynamicsOptions.alpha_gravity={self.alpha_gravity!r} must be 'cos' or 'paper'"
+            )
+        if self.strong_gravity not in ("once", "printed"):
+            raise ConfigError(
+                f"DynamicsOptions.strong_gravity={self.strong_gravity!r} must be 'once' or 'printed'"
+            )
+        if self.psi_a_sign not in (1, -1):
+            raise ConfigError(f"DynamicsOptions.psi_a_sign={self.psi_a_sign!r} must be +1 or -1")
+        for name in ("earth_radius", "gravity"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ConfigError(f"DynamicsOptions.{name}={value} must be finite and > 0")
+
+    def to_dict(self) -> dict:
+        """Plain dict (provenance)."""
+        return asdict(self)
+
+
+def pack_dynamics(
+    vehicle,
+    options: DynamicsOptions | None = None,
+    force_source: str = "direct",
+    perturbation: tuple[float, float, float] = (1.0, 1.0, 1.0),
+    table_policy: int = 0,
+) -> np.ndarray:
+    """Dynamics parameter vector (layout :class:`DP`) from a vehicle, options and the force source.
+
+    ``perturbation`` holds the paper Eq. (59) scale factors (k_T, k_D, k_M) on T, D and M_y.
+    """
+    from ahv.forces.structure import beam_modes
+
+    options = options or DynamicsOptions()
+    if force_source not in ("direct", "table"):
+        raise ConfigError(f"force_source={force_source!r} must be 'direct' or 'table'")
+    fore, aft = beam_modes(vehicle)
+    dp = np.zeros(N_DP)
+    dp[DP.M], dp[DP.IY] = vehicle.mass.m, vehicle.mass.Iy
+    dp[DP.G], dp[DP.R_E] = options.gravity, options.earth_radius
+    dp[DP.OMEGA_F], dp[DP.OMEGA_A] = fore.omega, aft.omega
+    dp[DP.ZETA_F], dp[DP.ZETA_A] = fore.zeta, aft.zeta
+    dp[DP.LAMBDA_F], dp[DP.LAMBDA_A] = fore.lam, aft.lam
+    dp[DP.PSI_F], dp[DP.PSI_A] = fore.psi, options.psi_a_sign * aft.psi
+    dp[DP.ALPHA_GRAVITY_PAPER] = float(options.alpha_gravity == "paper")
+    dp[DP.STRONG_GRAVITY_TWICE] = float(options.strong_gravity == "printed")
+    dp[DP.V_CENTRIPETAL] = float(options.v_centripetal)
+    dp[DP.FORCE_SOURCE] = float(force_source == "table")
+    dp[DP.TABLE_POLICY] = float(table_policy)
+    dp[DP.K_T], dp[DP.K_D], dp[DP.K_M] = perturbation
+    return dp
