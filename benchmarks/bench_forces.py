@@ -1,0 +1,111 @@
+"""Direct force model vs 7-D table lookup, per call from compiled code, and the default table's build time.
+
+Both kernels are called N times inside one njit loop over varying near-trim states (M 7.5-8.5, h 25-27 km,
+alpha 1-5 deg, eta_f 0-8, eta_a 0-4, delta_e 6-14 deg, phi 0.2-0.35; every coordinate changes on every
+call, with different periods, so nothing is hoisted and the table cell changes), after a warm-up call that
+compiles them; the best of 3 loop wall times / N is the per-call cost. The build is timed after a warm-up
+build of the coarse grid (so numba compilation / cache loading is excluded). Prints one JSON line. Not a
+pass/fail test: machines here are shared.
+
+    .venv/bin/python benchmarks/bench_forces.py [N]
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+import numba
+import numpy as np
+
+from ahv.atmosphere import us1976_kernel
+from ahv.forces.model import ForceModel, forces_kernel
+from ahv.table import POLICY_ERROR, build_table, table_lookup_kernel
+from ahv.units import DEG
+
+
+@numba.njit
+def _state(i):
+    h = 25_000.0 + 2_000.0 * (i % 1009) / 1009.0
+    mach = 7.5 + (i % 997) / 997.0
+    alpha = (1.0 + 4.0 * (i % 991) / 991.0) * DEG
+    eta_f = 8.0 * (i % 983) / 983.0
+    eta_a = 4.0 * (i % 977) / 977.0
+    delta_e = (6.0 + 8.0 * (i % 971) / 971.0) * DEG
+    phi = 0.2 + 0.15 * (i % 967) / 967.0
+    return h, mach * us1976_kernel(h)[3], alpha, eta_f, eta_a, delta_e, phi
+
+
+@numba.njit
+def _direct(n, p):
+    no_diag = np.empty(0)
+    acc = 0.0
+    bad = 0
+    for i in range(n):
+        h, v, alpha, eta_f, eta_a, delta_e, phi = _state(i)
+        r = forces_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, p, no_diag)
+        acc += r[0] + r[3]
+        bad += r[6] != 0
+    return acc, bad
+
+
+@numba.njit
+def _lookup(n, start, step, nn, data):
+    acc = 0.0
+    bad = 0
+    for i in range(n):
+        h, v, alpha, eta_f, eta_a, delta_e, phi = _state(i)
+        r = table_lookup_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, start, step, nn, data, POLICY_ERROR)
+        acc += r[0] + r[3]
+        bad += r[6] != 0
+    return acc, bad
+
+
+@numba.njit
+def _states_only(n):
+    acc = 0.0
+    for i in range(n):
+        acc += _state(i)[1]
+    return acc
+
+
+def _best_ns(fn, n, *args, repeat=3):
+    fn(10, *args)  # compile / warm up
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        result = fn(n, *args)
+        best = min(best, time.perf_counter() - t0)
+    return best / n * 1e9, result
+
+
+def main(n: int = 200_000) -> dict:
+    model = ForceModel()
+    build_table(model, "coarse", progress=False)  # compile or load the parallel build kernel
+    t0 = time.perf_counter()
+    table = build_table(model, "default", progress=False)
+    build_s = time.perf_counter() - t0
+
+    state_ns, _ = _best_ns(_states_only, n)
+    direct_ns, (_, bad_direct) = _best_ns(_direct, n, model.params)
+    lookup_ns, (_, bad_lookup) = _best_ns(_lookup, n, *table.kernel_arrays)
+    out = {
+        "n_calls": n,
+        "direct_ns_per_call": round(direct_ns, 1),
+        "lookup_ns_per_call": round(lookup_ns, 1),
+        "state_generation_ns_per_call": round(state_ns, 1),
+        "ratio_direct_over_lookup": round(direct_ns / lookup_ns, 2),
+        "non_ok_calls": {"direct": int(bad_direct), "lookup": int(bad_lookup)},
+        "default_build_s": round(build_s, 2),
+        "default_nodes": table.grid.n_nodes,
+        "default_data_MB": round(table.data.nbytes / 1e6, 1),
+        "numba_threads": numba.get_num_threads(),
+        "targets": {"direct_ns_per_call": 5000, "lookup_ns_per_call": 1000, "default_build_s": 60},
+    }
+    print(json.dumps(out))
+    return out
+
+
+if __name__ == "__main__":
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 200_000)
