@@ -210,3 +210,40 @@ def table_info(
 
 
 command(table_info, table_app, "info")
+
+
+def _dynamic_model(kind: str, source: str, vehicle_file: Path | None, viscous: bool):
+    """A DynamicModel for the CLI: ``kind`` rigid|weak|strong, forces direct or from the cached table."""
+    from ahv.dynamics import DynamicModel
+
+    if source not in ("direct", "table"):
+        raise InputError(f"--source={source!r} must be 'direct' or 'table'")
+    model = _force_model(vehicle_file, viscous)
+    table = None
+    if source == "table":
+        from ahv.table import cached_table
+
+        table = cached_table(model)
+    return DynamicModel(kind, model, table=table)
+
+
+@command
+def trim(
+    mach: Annotated[float, typer.Option(help="Flight Mach number.")],
+    altitude_m: Annotated[float, typer.Option(help="Geometric altitude [m].")],
+    model: Annotated[
+        str, typer.Option(help="rigid or flexible (weak and strong share their trims).")
+    ] = "rigid",
+    source: Annotated[str, typer.Option(help="Force source: direct or table.")] = "direct",
+    vehicle_file: Annotated[Path | None, typer.Option("--vehicle", help="Vehicle TOML file.")] = None,
+    viscous: Annotated[bool, typer.Option(help="Add Eckert skin friction.")] = False,
+    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Steady level-flight trim (paper Table 1): alpha, delta_e, Phi (and eta_f, eta_a when flexible)."""
+    from ahv.analysis.trim import trim as trim_level
+
+    if model not in ("rigid", "flexible", "weak", "strong"):
+        raise InputError(f"--model={model!r} must be 'rigid' or 'flexible'")
+    kind = "weak" if model == "flexible" else model
+    op = trim_level(_dynamic_model(kind, source, vehicle_file, viscous), mach, altitude_m)
+    emit(op.to_dict(), json_out, title=f"Trim, {model} model")

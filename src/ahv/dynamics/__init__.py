@@ -77,7 +77,7 @@ class DynamicModel:
             self.perturbation,
         )
         if table is not None:
-            self.tab = table.kernel_arrays()
+            self.tab = table.kernel_arrays
         else:
             self.tab = (_EMPTY_F, _EMPTY_F, _EMPTY_I, np.empty((0, 6)))
         self.state_names = MODEL_STATES[self.model]
