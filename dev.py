@@ -10,7 +10,9 @@ already installed. Extra arguments after ``run`` go to the ``ahv`` command; afte
 
 from __future__ import annotations
 
+import hashlib
 import os
+import shutil
 import subprocess
 import sys
 import venv
@@ -25,9 +27,27 @@ PY = BIN / ("python.exe" if os.name == "nt" else "python")
 MAIN_JOB = ["atmosphere", "--altitude-m", "26000", "--mach", "8"]
 
 
+def numba_cache_env() -> dict[str, str]:
+    """Environment with a numba cache keyed by the source tree's content.
+
+    numba's ``cache=True`` notices edits to the file that defines a function, not to the kernels it calls
+    from other modules; a cache per source hash can never serve stale machine code.
+    """
+    digest = hashlib.sha256()
+    for path in sorted((ROOT / "src").rglob("*.py")):
+        digest.update(path.read_bytes())
+    base = ROOT / ".numba_cache"
+    current = base / digest.hexdigest()[:16]
+    if base.exists():
+        for old in base.iterdir():
+            if old != current:
+                shutil.rmtree(old, ignore_errors=True)
+    return {**os.environ, "NUMBA_CACHE_DIR": str(current)}
+
+
 def sh(*cmd: str | Path) -> None:
     print("+", " ".join(str(c) for c in cmd), flush=True)
-    rc = subprocess.call([str(c) for c in cmd], cwd=ROOT)
+    rc = subprocess.call([str(c) for c in cmd], cwd=ROOT, env=numba_cache_env())
     if rc != 0:
         sys.exit(rc)
 
