@@ -16,7 +16,10 @@ Reading notes settled here (MODEL_NOTES §5), each an explicit option of :class:
   cannot trim level flight) — ``alpha_gravity="cos"`` (default) or ``"paper"``;
 * gravity in Eq. (2) appears on both sides as printed; it is counted once (in F_x, F_z) by default —
   ``strong_gravity="once"`` or ``"printed"``;
-* the relative sign of psi_a and psi_f (``psi_a_sign=+1`` as printed, or -1 from the kinetic energy);
+* the relative sign of psi_a and psi_f: ``psi_a_sign=-1`` (default, from the kinetic energy of a beam on
+  the other side of the CG) or +1 as printed — the printed sign makes the structural mass matrix on
+  (W, q, eta_f, eta_a) indefinite (an eigenvalue of -0.091), which turns one aeroelastic mode into a real
+  divergence of ~60 1/s that the paper does not show;
 * Eq. (33) omits the centripetal term in V-dot, which Eq. (2)'s F_x contains
   (``v_centripetal=False`` as printed for rigid/weak).
 """
@@ -225,7 +228,8 @@ class DynamicsOptions:
     strong_gravity : str
         ``"once"`` (default): gravity only in F_x, F_z of Eq. (2); ``"printed"``: also on the left side.
     psi_a_sign : int
-        +1 (default, as printed) or -1: the sign of psi_a relative to psi_f in Eq. (2).
+        -1 (default) or +1 (as printed): the sign of psi_a relative to psi_f in Eq. (2). As printed, the
+        mass matrix is indefinite and the SCFDM diverges structurally (MODEL_NOTES §5.3; docs/dynamics.md).
     v_centripetal : bool
         Add V^2 sin(gamma)/(R_e + h) to V-dot of the rigid and weak models (Eq. 33 omits it; Eq. 2 has it).
     earth_radius : float
@@ -236,7 +240,7 @@ class DynamicsOptions:
 
     alpha_gravity: str = "cos"
     strong_gravity: str = "once"
-    psi_a_sign: int = 1
+    psi_a_sign: int = -1
     v_centripetal: bool = False
     earth_radius: float = R_EARTH_US76
     gravity: float = G0
