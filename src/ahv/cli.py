@@ -247,3 +247,54 @@ def trim(
     kind = "weak" if model == "flexible" else model
     op = trim_level(_dynamic_model(kind, source, vehicle_file, viscous), mach, altitude_m)
     emit(op.to_dict(), json_out, title=f"Trim, {model} model")
+
+
+def _trimmed_linear_model(mach: float, altitude_m: float, model: str, source: str):
+    """Trim ``model`` (rigid|weak|strong) at the flight condition and linearise about that trim."""
+    from ahv.analysis.linearize import linearize
+    from ahv.analysis.trim import trim as trim_level
+
+    if model not in ("rigid", "weak", "strong"):
+        raise InputError(f"--model={model!r} must be 'rigid', 'weak' or 'strong'")
+    dyn = _dynamic_model(model, source, None, False)
+    return linearize(dyn, trim_level(dyn, mach, altitude_m))
+
+
+@command
+def modes(
+    mach: Annotated[float, typer.Option(help="Flight Mach number.")],
+    altitude_m: Annotated[float, typer.Option(help="Geometric altitude [m].")],
+    model: Annotated[str, typer.Option(help="rigid, weak (WCFDM) or strong (SCFDM).")] = "rigid",
+    source: Annotated[str, typer.Option(help="Force source: direct or table.")] = "direct",
+    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Eigenvalues of the model linearised about its trim, labelled from the eigenvectors (paper Table 2)."""
+    from ahv.analysis.modes import modes as labelled_modes
+    from ahv.analysis.modes import modes_table
+
+    lin = _trimmed_linear_model(mach, altitude_m, model, source)
+    found = labelled_modes(lin)
+    if json_out:
+        keys = ("real", "imag", "label", "wn_rad_s", "zeta")
+        payload = {"model": model, "mach": mach, "altitude_m": altitude_m, "trim": lin.op.to_dict()}
+        payload["modes"] = [{k: m.to_dict()[k] for k in keys} | {"pair": m.pair} for m in found]
+        typer.echo(json.dumps(payload))
+    else:
+        typer.echo(f"{model} model at M {mach:g}, {altitude_m:g} m: {lin.op!r}")
+        typer.echo(modes_table(found))
+
+
+@command
+def linearize(
+    mach: Annotated[float, typer.Option(help="Flight Mach number.")],
+    altitude_m: Annotated[float, typer.Option(help="Geometric altitude [m].")],
+    out: Annotated[Path, typer.Option(help="Output file: .mat (MATLAB/Octave) or .npz.")],
+    model: Annotated[str, typer.Option(help="rigid, weak (WCFDM) or strong (SCFDM).")] = "rigid",
+    source: Annotated[str, typer.Option(help="Force source: direct or table.")] = "direct",
+) -> None:
+    """Trim, linearise and write A, B, C, D with state and input names to OUT."""
+    lin = _trimmed_linear_model(mach, altitude_m, model, source)
+    path = lin.save(out)
+    typer.echo(
+        f"wrote {path}: {lin.n_states} states ({', '.join(lin.state_names)}), inputs {lin.input_names}"
+    )
