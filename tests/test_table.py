@@ -427,3 +427,26 @@ def test_kernel_callable_from_compiled_code_with_default_policy(coarse):
     assert total(26_000.0, v, *coarse.kernel_arrays) == table_lookup_kernel(
         26_000.0, v, 0.05, 6.0, 2.0, 0.2, 0.2, *coarse.kernel_arrays, POLICY_ERROR
     )
+
+
+def test_rigid_slice_equals_the_full_table_at_eta_zero(near_trim):
+    """Multilinear interpolation is linear along each axis, so slicing at eta = 0 first changes nothing."""
+    table = near_trim
+    sliced = table.rigid_slice()
+    assert sliced is table.rigid_slice()  # cached
+    assert sliced.grid.n[3] == sliced.grid.n[4] == 2
+    rng = np.random.default_rng(7)
+    g = table.grid
+    for _ in range(300):
+        h = rng.uniform(g.start[0], g.stop[0])
+        v = rng.uniform(g.start[1], g.stop[1]) * us1976_kernel(h)[3]
+        alpha = np.radians(rng.uniform(g.start[2], g.stop[2]))
+        de = np.radians(rng.uniform(g.start[5], g.stop[5]))
+        args = (h, v, alpha, 0.0, 0.0, de, rng.uniform(g.start[6], g.stop[6]))
+        try:
+            full = table.lookup(*args)
+        except ThermalChokingError:
+            continue
+        part = sliced.lookup(*args)
+        for name in ("lift", "drag", "moment", "thrust", "N_f", "N_a"):
+            assert getattr(part, name) == pytest.approx(getattr(full, name), rel=1e-12, abs=1e-9)

@@ -422,6 +422,36 @@ def _build_chunk(first, count, start, step, n, p, out, status):
 
 
 @numba.njit(cache=True)
+def _rigid_slice_data(start, step, n, data, n_out):
+    """Node data of :meth:`ForceTable.rigid_slice`: the lookup at eta = 0 at every (h, M, a, de, phi) node."""
+    out = np.empty((n_out[0] * n_out[1] * n_out[2] * 4 * n_out[5] * n_out[6], _N_OUT))
+    a_of = np.empty(n[0])
+    for i0 in range(n[0]):
+        a_of[i0] = us1976_kernel(start[0] + i0 * step[0])[3]
+    row = 0
+    for i0 in range(n[0]):
+        for i1 in range(n[1]):
+            for i2 in range(n[2]):
+                for _ in range(4):  # (eta_f, eta_a) nodes (0,0), (0,1), (1,0), (1,1): the same values
+                    for i5 in range(n[5]):
+                        for i6 in range(n[6]):
+                            lift, drag, moment, thrust, n_f, n_a, st = table_lookup_kernel(
+                                start[0] + i0 * step[0], (start[1] + i1 * step[1]) * a_of[i0],
+                                (start[2] + i2 * step[2]) * DEG, 0.0, 0.0, (start[5] + i5 * step[5]) * DEG,
+                                start[6] + i6 * step[6], start, step, n, data, POLICY_ERROR,
+                            )  # fmt: skip
+                            ok = st == OK
+                            out[row, 0] = lift if ok else np.nan
+                            out[row, 1] = drag if ok else np.nan
+                            out[row, 2] = moment if ok else np.nan
+                            out[row, 3] = thrust if ok else np.nan
+                            out[row, 4] = n_f if ok else np.nan
+                            out[row, 5] = n_a if ok else np.nan
+                            row += 1
+    return out
+
+
+@numba.njit(cache=True)
 def _locate(x, start, step, n, policy):
     """Cell index i (0 <= i <= n - 2), fraction t in [0, 1] and status of coordinate x on a uniform axis.
 
@@ -678,6 +708,25 @@ class ForceTable:
         src = self.attrs.get("source", "?")
         where = f", path={str(self.path)!r}" if self.path else ""
         return f"ForceTable({self.grid}, source={src!r}{where})"
+
+    def rigid_slice(self) -> ForceTable:
+        """The table interpolated at eta_f = eta_a = 0, as a table whose eta axes are the nodes {0, 1}.
+
+        Both eta layers hold the same (eta = 0) values, so a lookup at eta = 0 gives exactly this table's
+        multilinear value there while visiting 32 corners instead of 128: the rigid design model of the
+        controller (paper Section 4) evaluates four such lookups per sample. Cached on the table.
+        """
+        cached = getattr(self, "_rigid_slice", None)
+        if cached is not None:
+            return cached
+        start, stop, n = list(self.grid.start), list(self.grid.stop), list(self.grid.n)
+        for k in (3, 4):
+            start[k], stop[k], n[k] = 0.0, 1.0, 2
+        grid = TableGrid(tuple(start), tuple(stop), tuple(n))
+        data = _rigid_slice_data(self.start, self.step, self.n, self.data, np.array(grid.n, dtype=np.int64))
+        sliced = ForceTable(grid, data, attrs=self.attrs | {"derived": "eta_f = eta_a = 0 slice"})
+        self._rigid_slice = sliced
+        return sliced
 
     @property
     def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

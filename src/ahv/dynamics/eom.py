@@ -104,6 +104,35 @@ def forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data):
 
 
 @numba.njit(cache=True)
+def _solve5(a, b):
+    """Solve the 5x5 system a x = b in place by Gaussian elimination with partial pivoting.
+
+    Hand-written because LAPACK's call overhead from numba is ~10x the arithmetic of a 5x5 solve.
+    """
+    n = 5
+    for k in range(n):
+        piv = k
+        for i in range(k + 1, n):
+            if abs(a[i, k]) > abs(a[piv, k]):
+                piv = i
+        if piv != k:
+            for j in range(n):
+                a[k, j], a[piv, j] = a[piv, j], a[k, j]
+            b[k], b[piv] = b[piv], b[k]
+        for i in range(k + 1, n):
+            f = a[i, k] / a[k, k]
+            for j in range(k, n):
+                a[i, j] -= f * a[k, j]
+            b[i] -= f * b[k]
+    for i in range(n - 1, -1, -1):
+        acc = b[i]
+        for j in range(i + 1, n):
+            acc -= a[i, j] * b[j]
+        b[i] = acc / a[i, i]
+    return b
+
+
+@numba.njit(cache=True)
 def rhs_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out):
     """State derivative of the rigid (0), weak (1) or strong (2) model; writes ``out``, returns a status.
 
@@ -205,7 +234,7 @@ def rhs_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out):
     b[2] = mom - q * ww * lam - 2.0 * q * (eta_a * eta_a_dot + eta_f * eta_f_dot)
     b[3] = n_f + q * uu * lf - 2.0 * zf * wf * eta_f_dot - (wf * wf - q * q) * eta_f
     b[4] = n_a + q * uu * la - 2.0 * za * wa * eta_a_dot - (wa * wa - q * q) * eta_a
-    acc = np.linalg.solve(a, b)
+    acc = _solve5(a, b)
     udot, wdot = acc[0], acc[1]
     out[S.V] = (uu * udot + ww * wdot) / v  # paper Eq. (4)
     out[S.ALPHA] = (uu * wdot - ww * udot) / (v * v)

@@ -85,6 +85,8 @@ def isentropic_area_change_kernel(mach_in, p_in, t0, area_ratio, gamma):
     status : int
     """
     gm1 = gamma - 1.0
+    if area_ratio == 1.0:  # constant area (the paper's A_d = 1): nothing changes
+        return mach_in, p_in, t0 / (1.0 + 0.5 * gm1 * mach_in * mach_in), OK
     a_in, st = area_ratio_kernel(mach_in, gamma)
     if st != OK:
         return np.nan, np.nan, np.nan, st

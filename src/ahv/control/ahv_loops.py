@@ -1,0 +1,175 @@
+"""The AHV longitudinal controller of paper Section 4: angle-of-attack, pitch-rate and velocity loops.
+
+* alpha loop (Eq. 34-40): nonsingular fast terminal surface on e_alpha; the virtual control q_c with the
+  parameter-adaptive reaching gain l2_hat (Eq. 39-40), or, for the Fig. 2 comparison, the
+  uncertainty-estimation law (Eq. 20-21) with a learning gain lambda_alpha;
+* pitch-rate command filter (Eq. 55): q_cmd' = (q_c - q_cmd)/omega_q, q_cmd(0) = q_c(0);
+* pitch-rate loop (Eq. 50-56): delta_e command with the uncertainty estimate d_q_hat (Eq. 53-54);
+* velocity loop (Eq. 44-49): Phi command;
+* control effectiveness relative to zero input (Eq. 43), on the rigid design model (Eq. 33) at eta = 0,
+  nominal forces: four force evaluations per sample, at (delta_e, Phi), (0, Phi), (delta_e, 0), (0, 0).
+
+The controller sees only V, alpha, q, h, theta and the actuator positions, never eta. It is sampled: one
+evaluation per integration step, outputs held over the step, its integrator states advanced by forward Euler
+(a 1 kHz flight-control computer, choice).
+
+Error units (MODEL_NOTES §13.8): the paper does not say whether its gains act on errors in radians or
+degrees. ``error_scale`` multiplies the alpha and pitch-rate errors (1: radians, 180/pi: degrees); the laws
+are evaluated in the scaled unit and converted back.
+"""
+
+from __future__ import annotations
+
+import math
+from enum import IntEnum
+
+import numba
+import numpy as np
+
+from ahv.control.smc import surface_rate, tsmc_control
+from ahv.dynamics.eom import DP, N_STATES, S, forces_at
+from ahv.errors import NONFINITE, OK
+
+CP = IntEnum(
+    "CP",
+    [
+        "A_K1", "A_G1", "A_K2", "A_G2", "A_L1", "A_L2", "A_ETA", "A_LAM", "A_MU",
+        "V_K1", "V_G1", "V_K2", "V_G2", "V_L1", "V_L2", "V_ETA", "V_LAM", "V_MU",
+        "Q_K1", "Q_G1", "Q_K2", "Q_G2", "Q_L1", "Q_L2", "Q_ETA", "Q_LAM", "Q_MU",
+        "OMEGA_Q", "ERROR_SCALE", "ALPHA_LAW_UE", "DE_SECANT_MIN", "PHI_SECANT_MIN",
+    ],
+    start=0,
+)  # fmt: skip
+"""Controller parameter layout: alpha, velocity and pitch gains (``GAIN_FIELDS`` order), then options."""
+N_CP = len(CP)
+
+
+class C(IntEnum):
+    """Controller state layout."""
+
+    I_V = 0  # integral of the velocity surface rate (Eq. 47)
+    I_ALPHA = 1  # integral of the alpha surface rate (Eq. 37)
+    I_Q = 2  # integral of the pitch-rate surface rate (Eq. 51)
+    L2_HAT = 3  # adaptive reaching gain of the alpha loop (Eq. 40)
+    D_HAT_ALPHA = 4  # uncertainty estimate of the alpha loop (UE variant, Eq. 20)
+    D_HAT_Q = 5  # uncertainty estimate of the pitch loop (Eq. 54)
+    Q_CMD = 6  # filtered pitch-rate command (Eq. 55)
+
+
+N_C = len(C)
+CONTROLLER_DIAG = ("q_c", "sigma_V", "sigma_alpha", "sigma_q", "F_V", "G_V", "F_q", "G_q")
+"""Diagnostics written by :func:`controller_kernel`, in order."""
+
+
+@numba.njit(cache=True)
+def _guard(value, floor):
+    """The value, pushed away from zero to at least ``floor`` (for the Eq. 43 secant slopes)."""
+    if abs(value) >= floor:
+        return value
+    return floor if value >= 0.0 else -floor
+
+
+@numba.njit(cache=True)
+def controller_kernel(
+    x, xa, c, v_c, v_c_dot, a_c, a_c_dot, first, cp, fp, dpd, ts, tst, tn, td, cdot, cmd, diag
+):  # fmt: skip
+    """One sample of the Section 4 controller.
+
+    Parameters
+    ----------
+    x : ndarray (9,)
+        Plant state; only V, alpha, q, h, theta are read.
+    xa : ndarray (4,)
+        Actuator states (delta_e, delta_e', Phi, Phi').
+    c : ndarray (7,)
+        Controller states (:class:`C`); ``c[C.Q_CMD]`` is set to q_c when ``first`` (Eq. 55).
+    v_c, v_c_dot, a_c, a_c_dot : float
+        Velocity [m/s] and alpha [rad] commands and their rates.
+    first : bool
+        First sample (initialises the Eq. 55 filter).
+    cp : ndarray
+        Controller parameters (:class:`CP`).
+    fp, dpd : ndarray
+        Force parameters and the *design-model* dynamics parameters (rigid, nominal).
+    ts, tst, tn, td : ndarray
+        Force-table arrays (empty with the direct source).
+    cdot : ndarray (7,)
+        Receives the controller-state derivatives.
+    cmd : ndarray (2,)
+        Receives (delta_e_c [rad], Phi_c).
+    diag : ndarray
+        Receives :data:`CONTROLLER_DIAG`.
+
+    Returns
+    -------
+    int
+        ``OK``, a force-model status, or ``NONFINITE`` when a control effectiveness vanishes.
+    """
+    v, alpha, q, h, theta = x[S.V], x[S.ALPHA], x[S.Q], x[S.H], x[S.THETA]
+    de = _guard(xa[0], cp[CP.DE_SECANT_MIN])
+    ph = _guard(xa[2], cp[CP.PHI_SECANT_MIN])
+    xd = np.zeros(N_STATES)
+    xd[S.V], xd[S.ALPHA], xd[S.Q], xd[S.H], xd[S.THETA] = v, alpha, q, h, theta
+    m, iy, g = dpd[DP.M], dpd[DP.IY], dpd[DP.G]
+    ca = math.cos(alpha)
+    u = np.empty(2)
+    gv = np.empty(4)  # g_V = (T cos a - D)/m and g_q = M/Iy at (de, ph), (0, ph), (de, 0), (0, 0)
+    gq = np.empty(4)
+    lift1 = 0.0
+    thrust1 = 0.0
+    for k in range(4):
+        u[0] = de if k == 0 or k == 2 else 0.0
+        u[1] = ph if k < 2 else 0.0
+        lift, drag, mom, thrust, _, _, st = forces_at(xd, u, fp, dpd, ts, tst, tn, td)
+        if st != OK:
+            return st
+        gv[k] = (thrust * ca - drag) / m
+        gq[k] = mom / iy
+        if k == 0:
+            lift1, thrust1 = lift, thrust
+    gamma = theta - alpha
+    g_v = (gv[0] - gv[2]) / ph  # Eq. (43), relative to zero input
+    f_v = -g * math.sin(gamma) + gv[3] + (gv[0] - gv[1]) / de * xa[0]  # F_V of Eq. (44)
+    g_q = (gq[0] - gq[1]) / de
+    f_q = gq[3] + (gq[0] - gq[2]) / ph * xa[2]  # F_q of Eq. (45)
+    grav = g * math.sin(gamma) if dpd[DP.ALPHA_GRAVITY_PAPER] > 0.5 else g * math.cos(gamma)
+    centripetal = v * math.cos(gamma) / (dpd[DP.R_E] + h)
+    f_alpha = -(lift1 + thrust1 * math.sin(alpha)) / (m * v) + grav / v - centripetal  # Eq. (35)
+
+    s = cp[CP.ERROR_SCALE]
+    # alpha loop -> virtual control q_c (Eq. 36-40, or Eq. 20-21 for the UE variant)
+    e_a = s * (alpha - a_c)
+    sig_a = e_a + c[C.I_ALPHA]
+    ue = cp[CP.ALPHA_LAW_UE] > 0.5
+    l2_a = cp[CP.A_L2] if ue else c[C.L2_HAT]
+    d_a = c[C.D_HAT_ALPHA] if ue else 0.0
+    q_c = tsmc_control(s * f_alpha, 1.0, s * a_c_dot, e_a, sig_a, cp[CP.A_K1], cp[CP.A_G1], cp[CP.A_K2],
+                       cp[CP.A_G2], cp[CP.A_L1], l2_a, cp[CP.A_ETA], d_a)  # fmt: skip
+    q_c = q_c / s  # Eq. (39) is Eq. (19) with g = 1: q_c = -[f_alpha - alpha_c' + ...], back in rad/s
+    if first:
+        c[C.Q_CMD] = q_c
+    q_cmd_dot = (q_c - c[C.Q_CMD]) / cp[CP.OMEGA_Q]
+    # pitch-rate loop -> delta_e command (Eq. 50-56)
+    e_q = s * (q - c[C.Q_CMD])
+    sig_q = e_q + c[C.I_Q]
+    de_c = tsmc_control(s * f_q, s * g_q, s * q_cmd_dot, e_q, sig_q, cp[CP.Q_K1], cp[CP.Q_G1], cp[CP.Q_K2],
+                        cp[CP.Q_G2], cp[CP.Q_L1], cp[CP.Q_L2], cp[CP.Q_ETA], c[C.D_HAT_Q])  # fmt: skip
+    # velocity loop -> Phi command (Eq. 46-49)
+    e_v = v - v_c
+    sig_v = e_v + c[C.I_V]
+    phi_c = tsmc_control(f_v, g_v, v_c_dot, e_v, sig_v, cp[CP.V_K1], cp[CP.V_G1], cp[CP.V_K2], cp[CP.V_G2],
+                         cp[CP.V_L1], cp[CP.V_L2], cp[CP.V_ETA], 0.0)  # fmt: skip
+    if not (math.isfinite(de_c) and math.isfinite(phi_c) and math.isfinite(q_c)):
+        return NONFINITE
+    cmd[0] = de_c
+    cmd[1] = phi_c
+    cdot[C.I_V] = surface_rate(e_v, cp[CP.V_K1], cp[CP.V_G1], cp[CP.V_K2], cp[CP.V_G2])
+    cdot[C.I_ALPHA] = surface_rate(e_a, cp[CP.A_K1], cp[CP.A_G1], cp[CP.A_K2], cp[CP.A_G2])
+    cdot[C.I_Q] = surface_rate(e_q, cp[CP.Q_K1], cp[CP.Q_G1], cp[CP.Q_K2], cp[CP.Q_G2])
+    cdot[C.L2_HAT] = 0.0 if ue else cp[CP.A_MU] * abs(sig_a)  # Eq. (40)
+    cdot[C.D_HAT_ALPHA] = cp[CP.A_LAM] * sig_a if ue else 0.0  # Eq. (20) in the alpha loop
+    cdot[C.D_HAT_Q] = cp[CP.Q_LAM] * sig_q  # Eq. (54)
+    cdot[C.Q_CMD] = q_cmd_dot
+    diag[0], diag[1], diag[2], diag[3] = q_c, sig_v, sig_a / s, sig_q / s
+    diag[4], diag[5], diag[6], diag[7] = f_v, g_v, f_q, g_q
+    return OK

@@ -1,0 +1,206 @@
+"""The composed closed loop: plant (rigid | weak | strong) + actuators + sampled controller, fixed-step RK4.
+
+One compiled kernel, :func:`run_kernel`, integrates
+
+    z = [x (9 plant states), xa (4 actuator states)]
+
+by classical RK4 at step ``dt`` with the controller (:func:`ahv.control.ahv_loops.controller_kernel`)
+sampled at every step and held over it (its own states advance by forward Euler), the disturbances of
+paper Eq. (57)-(58) added to alpha-dot and q-dot, and the Eq. (59) perturbations inside the plant's
+dynamics parameters. Every ``save_every`` steps it writes one row of :data:`CHANNELS`. It stops early with a
+status on a non-finite state or when the force model or table rejects a state (envelope exit) and reports how
+many rows it wrote, so the partial result is kept.
+
+Everything is passed as arrays and the RHS is one statically known function, so numba's cache serves every
+model and force source without recompilation (ARCHITECTURE.md §3).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from ahv.control.ahv_loops import CONTROLLER_DIAG, N_C, C, controller_kernel
+from ahv.dynamics.actuators import actuator_rhs_kernel
+from ahv.dynamics.eom import N_STATES, S, forces_at, rhs_kernel
+from ahv.errors import NONFINITE, OK
+
+CHANNELS = (
+    "V", "alpha", "q", "h", "theta", "eta_f", "eta_f_dot", "eta_a", "eta_a_dot",
+    "delta_e", "delta_e_dot", "phi", "phi_dot",
+    "V_cmd", "alpha_cmd", "q_c", "q_cmd", "delta_e_cmd", "phi_cmd",
+    "sigma_V", "sigma_alpha", "sigma_q", "l2_hat_alpha", "d_hat_alpha", "d_hat_q",
+    "lift", "drag", "thrust", "moment",
+)  # fmt: skip
+"""Saved channels (SI, radians), in column order."""
+CHANNEL_UNITS = (
+    "m/s", "rad", "rad/s", "m", "rad", "-", "1/s", "-", "1/s",
+    "rad", "rad/s", "-", "1/s",
+    "m/s", "rad", "rad/s", "rad/s", "rad", "-",
+    "m/s", "rad", "rad/s", "-", "rad/s", "-",
+    "N/m", "N/m", "N/m", "N m/m",
+)  # fmt: skip
+N_Z = N_STATES + 4
+N_CHANNELS = len(CHANNELS)
+_NDIAG = len(CONTROLLER_DIAG)
+
+# command profile rows: (kind 0 step / 1 ramp, t0, t1, delta)
+
+
+@numba.njit(cache=True)
+def command_at(t, base, profile):
+    """Value and rate of a command: ``base`` plus steps and ramps (rows of ``profile``)."""
+    value = base
+    rate = 0.0
+    for i in range(profile.shape[0]):
+        kind, t0, t1, delta = profile[i, 0], profile[i, 1], profile[i, 2], profile[i, 3]
+        if kind < 0.5:
+            if t >= t0:
+                value += delta
+        elif t >= t1:
+            value += delta
+        elif t > t0:
+            value += delta * (t - t0) / (t1 - t0)
+            rate += delta / (t1 - t0)
+    return value, rate
+
+
+@numba.njit(cache=True)
+def _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, dz):
+    """dz/dt of plant + actuators for held actuator commands ``cmd``; returns the plant status."""
+    u = np.empty(2)
+    u[0] = z[N_STATES]
+    u[1] = z[N_STATES + 2]
+    st = rhs_kernel(model, z[:N_STATES], u, fp, dp, ts, tst, tn, td, dz[:N_STATES])
+    if st != OK:
+        return st
+    if dist[0] > 0.5:  # paper Eq. (57)-(58): additive on alpha-dot [rad/s] and q-dot [rad/s^2]
+        dz[S.ALPHA] += dist[1] * math.sin(dist[2] * t)
+        dz[S.Q] += dist[3] * math.sin(dist[4] * t)
+    actuator_rhs_kernel(z[N_STATES:], cmd, ap, dz[N_STATES:])
+    return OK
+
+
+@numba.njit(cache=True)
+def run_kernel(
+    model, z0, c0, n_steps, dt, save_every, v_base, v_profile, a_base, a_profile, tau_pre,
+    cp, fp, dp, dpd, ap, dist, ts, tst, tn, td, out,
+):  # fmt: skip
+    """Integrate the closed loop for ``n_steps`` steps of ``dt``; write rows of :data:`CHANNELS` into ``out``.
+
+    Parameters
+    ----------
+    model : int
+        Plant model (0 rigid, 1 weak, 2 strong).
+    z0 : ndarray (13,)
+        Initial plant and actuator states.
+    c0 : ndarray (7,)
+        Initial controller states (:class:`ahv.control.ahv_loops.C`).
+    n_steps, save_every : int
+        Number of RK4 steps; save every ``save_every`` steps (row 0 is the initial state).
+    dt : float
+        Step [s].
+    v_base, a_base : float
+        Trim velocity [m/s] and angle of attack [rad] the command profiles add to.
+    v_profile, a_profile : ndarray (n, 4)
+        Command segments (kind, t0, t1, delta).
+    tau_pre : float
+        First-order command prefilter time constant [s]; 0 passes the raw profile.
+    cp, fp, dp, dpd, ap : ndarray
+        Controller, force, plant-dynamics, design-model-dynamics and actuator parameters.
+    dist : ndarray (5,)
+        (enabled, alpha amplitude [rad/s], alpha omega [rad/s], q amplitude [rad/s^2], q omega [rad/s]).
+    ts, tst, tn, td : ndarray
+        Force-table arrays (empty for the direct source).
+    out : ndarray (n_rows, N_CHANNELS)
+        Receives the saved rows.
+
+    Returns
+    -------
+    rows : int
+        Rows written (all of them unless the run stopped early).
+    status : int
+        ``OK`` or the status that stopped the run.
+    step : int
+        Index of the step at which it stopped (``n_steps`` when complete).
+    """
+    z = z0.copy()
+    c = c0.copy()
+    k1 = np.empty(N_Z)
+    k2 = np.empty(N_Z)
+    k3 = np.empty(N_Z)
+    k4 = np.empty(N_Z)
+    zt = np.empty(N_Z)
+    cdot = np.zeros(N_C)
+    cmd = np.zeros(2)
+    diag = np.zeros(_NDIAG)
+    u = np.empty(2)
+    vf, vf_dot = command_at(0.0, v_base, v_profile)
+    af, af_dot = command_at(0.0, a_base, a_profile)
+    decay = math.exp(-dt / tau_pre) if tau_pre > 0.0 else 0.0
+    rows = 0
+    for step in range(n_steps + 1):
+        t = step * dt
+        v_raw, v_raw_dot = command_at(t, v_base, v_profile)
+        a_raw, a_raw_dot = command_at(t, a_base, a_profile)
+        if tau_pre > 0.0:  # exact discretisation of y' = (r - y)/tau for r held over the step
+            if step > 0:
+                vf = v_raw + (vf - v_raw) * decay
+                af = a_raw + (af - a_raw) * decay
+            vf_dot = (v_raw - vf) / tau_pre
+            af_dot = (a_raw - af) / tau_pre
+        else:
+            vf, vf_dot, af, af_dot = v_raw, v_raw_dot, a_raw, a_raw_dot
+        for i in range(N_Z):
+            if not math.isfinite(z[i]):
+                return rows, NONFINITE, step
+        st = controller_kernel(z[:N_STATES], z[N_STATES:], c, vf, vf_dot, af, af_dot, step == 0, cp, fp, dpd,
+                               ts, tst, tn, td, cdot, cmd, diag)  # fmt: skip
+        if st != OK:
+            return rows, st, step
+        if step % save_every == 0:
+            u[0] = z[N_STATES]
+            u[1] = z[N_STATES + 2]
+            lift, drag, mom, thrust, _, _, st = forces_at(z[:N_STATES], u, fp, dp, ts, tst, tn, td)
+            if st != OK:
+                return rows, st, step
+            row = out[rows]
+            for i in range(N_Z):
+                row[i] = z[i]
+            row[13], row[14], row[15], row[16] = vf, af, diag[0], c[C.Q_CMD]
+            row[17], row[18] = cmd[0], cmd[1]
+            row[19], row[20], row[21] = diag[1], diag[2], diag[3]
+            row[22], row[23], row[24] = c[C.L2_HAT], c[C.D_HAT_ALPHA], c[C.D_HAT_Q]
+            row[25], row[26], row[27], row[28] = lift, drag, thrust, mom
+            rows += 1
+        if step == n_steps:
+            break
+        # RK4 on plant + actuators with the sampled commands held
+        st = _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, k1)
+        if st != OK:
+            return rows, st, step
+        for i in range(N_Z):
+            zt[i] = z[i] + 0.5 * dt * k1[i]
+        st = _derivative(model, zt, cmd, t + 0.5 * dt, fp, dp, ap, dist, ts, tst, tn, td, k2)
+        if st != OK:
+            return rows, st, step
+        for i in range(N_Z):
+            zt[i] = z[i] + 0.5 * dt * k2[i]
+        st = _derivative(model, zt, cmd, t + 0.5 * dt, fp, dp, ap, dist, ts, tst, tn, td, k3)
+        if st != OK:
+            return rows, st, step
+        for i in range(N_Z):
+            zt[i] = z[i] + dt * k3[i]
+        st = _derivative(model, zt, cmd, t + dt, fp, dp, ap, dist, ts, tst, tn, td, k4)
+        if st != OK:
+            return rows, st, step
+        for i in range(N_Z):
+            z[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        # project the actuator positions onto their limits (RK4 can step a hair past a stop)
+        z[N_STATES] = min(max(z[N_STATES], ap[2]), ap[3])
+        z[N_STATES + 2] = min(max(z[N_STATES + 2], ap[7]), ap[8])
+        for i in range(N_C):
+            c[i] += dt * cdot[i]
+    return rows, OK, n_steps

@@ -1,0 +1,150 @@
+"""Run a scenario: trim the plant, build the parameter arrays, integrate the closed loop, wrap the result.
+
+:func:`simulate` is the one entry point; the physics lives in :mod:`ahv.sim.closed_loop`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+
+from ahv.analysis.trim import trim
+from ahv.control.ahv_loops import CP, N_C, N_CP, C
+from ahv.control.smc import ALPHA_GAINS, GAIN_FIELDS, PITCH_GAINS, VELOCITY_GAINS
+from ahv.dynamics import DynamicModel
+from ahv.dynamics.actuators import ActuatorParams
+from ahv.dynamics.eom import N_STATES
+from ahv.errors import NONFINITE, OK, STATUS_NAMES, ConfigError
+from ahv.sim.closed_loop import CHANNEL_UNITS, CHANNELS, N_CHANNELS, N_Z, run_kernel
+from ahv.units import DEG
+
+DE_SECANT_MIN = 1e-3
+"""Smallest |delta_e| [rad] used in the Eq. (43) secant slope (choice: avoids 0/0 at delta_e = 0)."""
+PHI_SECANT_MIN = 1e-3
+"""Smallest Phi used in the Eq. (43) secant slope (choice: avoids 0/0 at Phi = 0)."""
+
+_LOOP_BASE = {"alpha": ALPHA_GAINS, "velocity": VELOCITY_GAINS, "pitch": PITCH_GAINS}
+_LOOP_START = {"alpha": CP.A_K1, "velocity": CP.V_K1, "pitch": CP.Q_K1}
+
+
+def controller_parameters(controller) -> np.ndarray:
+    """Controller parameter vector (layout :class:`ahv.control.ahv_loops.CP`) from a scenario's controller.
+
+    The paper's Tables 3-4 gains, with the scenario's per-loop overrides (validated by
+    :class:`ahv.control.smc.SlidingGains`); the UE variant of the alpha loop takes its learning gain from
+    ``alpha_learning_gain``.
+    """
+    cp = np.zeros(N_CP)
+    for loop, base in _LOOP_BASE.items():
+        overrides = dict(controller.gains.get(loop, {}))
+        unknown = set(overrides) - set(GAIN_FIELDS)
+        if unknown:
+            raise ConfigError(
+                f"controller.gains.{loop}: unknown gain(s) {sorted(unknown)}; valid: {', '.join(GAIN_FIELDS)}"
+            )
+        try:
+            gains = dataclasses.replace(base, **overrides)
+        except ConfigError as exc:
+            raise ConfigError(f"controller.gains.{loop}: {exc}") from None
+        cp[_LOOP_START[loop] : _LOOP_START[loop] + len(GAIN_FIELDS)] = gains.to_array()
+    ue = controller.alpha_law == "uncertainty_estimation"
+    cp[CP.ALPHA_LAW_UE] = float(ue)
+    if ue:
+        cp[CP.A_LAM] = controller.alpha_learning_gain
+    cp[CP.OMEGA_Q] = controller.omega_q_s
+    cp[CP.ERROR_SCALE] = 1.0 if controller.error_units == "rad" else 180.0 / math.pi
+    cp[CP.DE_SECANT_MIN] = DE_SECANT_MIN
+    cp[CP.PHI_SECANT_MIN] = PHI_SECANT_MIN
+    return cp
+
+
+def _profile(segments, scale: float) -> np.ndarray:
+    """Rows (kind, t0, t1, delta) for :func:`~ahv.sim.closed_loop.command_at`; ``scale``: delta to SI."""
+    rows = []
+    for seg in segments:
+        delta = (seg.delta_m_s if hasattr(seg, "delta_m_s") else seg.delta_deg) * scale
+        if seg.type == "step":
+            rows.append((0.0, seg.time_s, seg.time_s, delta))
+        else:
+            rows.append((1.0, seg.start_s, seg.end_s, delta))
+    return np.array(rows, dtype=np.float64).reshape(-1, 4)
+
+
+def simulate(scenario, *, force_model=None, table=None, progress: bool = False):
+    """Run ``scenario`` (a :class:`~ahv.sim.scenario.Scenario`); return a :class:`~ahv.sim.results.SimResult`.
+
+    The plant starts at its own trim (the flexible trim for the weak and strong models, paper Table 1)
+    computed with nominal forces from the same force source; the controller designs on the rigid model at
+    eta = 0 (paper Section 4). A run that leaves the force envelope or diverges returns the rows computed so
+    far with ``status`` "envelope" or "diverged" and a message (nothing is lost); it does not raise.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Flight condition, model, commands, controller, perturbation, disturbance, dt, duration, save rate.
+    force_model : ForceModel, optional
+        Vehicle and force options (default: the paper vehicle).
+    table : ForceTable, optional
+        Force table for ``force_source = "table"`` (default: the cached default table of ``force_model``).
+    progress : bool
+        Show a progress bar for building the force table, if one is needed.
+    """
+    from ahv.sim.results import SimResult
+
+    from ahv.forces.model import ForceModel
+
+    t_wall = time.perf_counter()
+    fm = force_model or ForceModel()
+    if scenario.force_source == "table" and table is None:
+        from ahv.table import cached_table
+
+        table = cached_table(fm, progress=progress)
+    tab = table if scenario.force_source == "table" else None
+    p = scenario.perturbation
+    plant = DynamicModel(scenario.model, fm, table=tab, perturbation=(p.thrust, p.drag, p.moment))
+    design = DynamicModel("rigid", fm, table=tab)
+    op = trim(DynamicModel(scenario.model, fm, table=tab), scenario.flight.mach, scenario.flight.altitude_m)
+    act = ActuatorParams()
+    z0 = np.zeros(N_Z)
+    z0[:N_STATES] = op.x
+    z0[N_STATES], z0[N_STATES + 2] = op.u
+    c0 = np.zeros(N_C)
+    c0[C.L2_HAT] = scenario.controller.l2_hat_alpha0
+    c0[C.D_HAT_Q] = scenario.controller.d_hat_q0
+    cp = controller_parameters(scenario.controller)
+    dt = scenario.dt_s
+    n_steps = round(scenario.duration_s / dt)
+    save_every = max(1, round(1.0 / (dt * scenario.save_rate_hz)))
+    d = scenario.disturbance
+    dist = np.array([float(d.enabled), d.alpha_amplitude_deg_s * DEG, d.alpha_omega_rad_s,
+                     d.q_amplitude_deg_s2 * DEG, d.q_omega_rad_s])  # fmt: skip
+    out = np.full((n_steps // save_every + 1, N_CHANNELS), np.nan)
+    rows, status, step = run_kernel(
+        int(plant.model), z0, c0, n_steps, dt, save_every,
+        float(op.x[0]), _profile(scenario.commands.velocity, 1.0),
+        float(op.x[1]), _profile(scenario.commands.alpha, DEG),
+        scenario.commands.prefilter_time_constant_s,
+        cp, fm.params, plant.dp, design.dp, act.to_array(), dist, *plant.tab, out,
+    )  # fmt: skip
+    if status == OK:
+        kind, message = "ok", ""
+    else:
+        kind = "diverged" if status == NONFINITE else "envelope"
+        message = (
+            f"run stopped at t = {step * dt:.3f} s ({STATUS_NAMES.get(status, status)}): "
+            + ("a state or a control became non-finite" if status == NONFINITE
+               else "the state left the force model's or table's valid range")
+        )  # fmt: skip
+    t = np.arange(rows) * save_every * dt
+    channels = {name: out[:rows, j].copy() for j, name in enumerate(CHANNELS)}
+    info = {
+        "trim": op.to_dict(),
+        "steps": int(step),
+        "wall_time_s": time.perf_counter() - t_wall,
+        "force_source": scenario.force_source,
+    }
+    units = dict(zip(CHANNELS, CHANNEL_UNITS, strict=True))
+    return SimResult(t, channels, units, kind, message, scenario, info)
