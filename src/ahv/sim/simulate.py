@@ -92,9 +92,8 @@ def simulate(scenario, *, force_model=None, table=None, progress: bool = False):
     progress : bool
         Show a progress bar for building the force table, if one is needed.
     """
-    from ahv.sim.results import SimResult
-
     from ahv.forces.model import ForceModel
+    from ahv.sim.results import SimResult
 
     t_wall = time.perf_counter()
     fm = force_model or ForceModel()
@@ -105,7 +104,8 @@ def simulate(scenario, *, force_model=None, table=None, progress: bool = False):
     tab = table if scenario.force_source == "table" else None
     p = scenario.perturbation
     plant = DynamicModel(scenario.model, fm, table=tab, perturbation=(p.thrust, p.drag, p.moment))
-    design = DynamicModel("rigid", fm, table=tab)
+    # the controller's rigid design model (eta = 0): through the table's eta = 0 slice, 4x fewer corners
+    design = DynamicModel("rigid", fm, table=tab.rigid_slice() if tab is not None else None)
     op = trim(DynamicModel(scenario.model, fm, table=tab), scenario.flight.mach, scenario.flight.altitude_m)
     act = ActuatorParams()
     z0 = np.zeros(N_Z)

@@ -1,0 +1,601 @@
+"""Closed-loop simulation scenarios: validated, frozen pydantic models read from TOML files.
+
+A scenario fixes everything one closed-loop run needs: the trim flight condition, the plant variant
+(rigid | weak | strong), the force source, the velocity and angle-of-attack command profiles (offsets from the
+trim value), controller options and gain overrides, the force perturbations of paper Eq. (59), the
+disturbances of paper Eq. (57)-(58), and the integration settings.
+
+Field names carry their unit (``duration_s``, ``delta_deg``); every model rejects unknown keys
+(``extra="forbid"``), non-finite numbers and values outside their valid range, and is immutable
+(``frozen=True``). :func:`load_scenario` turns a pydantic ``ValidationError`` into a one-line
+:class:`~ahv.errors.ConfigError` naming the field path, e.g.::
+
+    scenario bad.toml: duration_s: Input should be greater than 0
+    scenario bad.toml: controller.gains.alpha.gamma2 = 1.2 is outside (0, 1) (paper Eq. (7))
+
+Built-in scenarios (``src/ahv/data/scenarios/*.toml``, listed by :func:`list_scenarios`):
+
+``fig3``
+    Paper Fig. 3: nominal SCFDM from the Mach 8 / 26 km trim, steps dV = +50 m/s and dalpha = +1 deg at
+    t = 0, 100 s, no perturbation, no disturbance.
+``fig4``
+    Paper Fig. 4: ``fig3`` plus the disturbances of Eq. (57)-(58) and the +-20 % perturbations of Eq. (59)
+    with the upper sign on all three (thrust, drag, moment x 1.2; the paper does not state its signs, and in
+    this model the adverse corner T x 0.8, D x 1.2 cannot settle the +50 m/s step within 100 s).
+``fig2a`` / ``fig2b`` / ``fig2c``
+    Paper Fig. 2: the ``fig3`` commands with the parameter-adaptive alpha law (a) and the
+    uncertainty-estimation alpha law with a large (b, lambda = 5) and a small (c, lambda = 0.5) learning gain.
+    The paper gives no lambda values; 5 and 0.5 are placeholders a decade apart.
+
+Examples
+--------
+>>> s = load_scenario("fig3")
+>>> s.flight.mach, s.flight.altitude_m, s.model
+(8.0, 26000.0, 'strong')
+>>> float(s.commands.velocity_offset_m_s(10.0)), round(float(s.commands.alpha_offset_rad(10.0)), 6)
+(50.0, 0.017453)
+>>> s.save_every_steps, s.n_steps
+(10, 100000)
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
+from pydantic_core import PydanticCustomError
+
+from ahv.errors import ConfigError
+from ahv.units import DEG
+
+__all__ = [
+    "LOOPS",
+    "GAIN_NAMES",
+    "GAIN_RANGES",
+    "AlphaRamp",
+    "AlphaStep",
+    "Commands",
+    "Controller",
+    "Disturbance",
+    "Flight",
+    "Perturbation",
+    "Scenario",
+    "VelocityRamp",
+    "VelocityStep",
+    "format_validation_error",
+    "list_scenarios",
+    "load_scenario",
+]
+
+LOOPS = ("alpha", "velocity", "pitch")
+"""Controller loops whose gains a scenario may override (paper Tables 3-4)."""
+
+GAIN_NAMES = ("k1", "gamma1", "k2", "gamma2", "l1", "l2", "eta", "lam", "mu")
+"""Gain keys of one loop, as in :data:`ahv.control.GAIN_FIELDS`."""
+
+GAIN_RANGES: dict[str, tuple[float, bool, float, bool, str]] = {
+    "k1": (0.0, False, math.inf, False, "Eq. (7)"),
+    "gamma1": (1.0, True, math.inf, False, "Eq. (7)"),
+    "k2": (0.0, False, math.inf, False, "Eq. (7)"),
+    "gamma2": (0.0, False, 1.0, False, "Eq. (7)"),
+    "l1": (0.0, False, math.inf, False, "Eq. (16)"),
+    "l2": (0.0, True, math.inf, False, "Eq. (16)"),
+    "eta": (0.0, False, 1.0, False, "Eq. (16)"),
+    "lam": (0.0, True, math.inf, False, "Eq. (20)"),
+    "mu": (0.0, True, math.inf, False, "Eq. (23)"),
+}
+"""gain -> (lower, lower inclusive, upper, upper inclusive, paper equation): the ranges the theory requires
+(the same as :class:`ahv.control.SlidingGains`)."""
+
+_SCENARIO_DIR = ("data", "scenarios")
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+# --- flight condition ---------------------------------------------------------------------------------------
+class Flight(_Model):
+    """Trim flight condition the run starts from (steady level flight, paper Table 1).
+
+    Parameters
+    ----------
+    mach : float, default 8
+        Flight Mach number, > 1.
+    altitude_m : float, default 26000
+        Geometric altitude [m], in (0, 86000] (the US-1976 atmosphere's range).
+    """
+
+    mach: float = Field(8.0, gt=1.0, description="Trim Mach number [-].")
+    altitude_m: float = Field(26000.0, gt=0.0, le=86000.0, description="Trim geometric altitude [m].")
+
+
+# --- command profiles ---------------------------------------------------------------------------------------
+def _end_after_start(cls: type, end_s: float, info: ValidationInfo) -> float:
+    start_s = info.data.get("start_s")
+    if start_s is not None and not end_s > start_s:
+        raise ValueError(f"must be > start_s = {start_s:g}")
+    return end_s
+
+
+class VelocityStep(_Model):
+    """A velocity step of ``delta_m_s`` [m/s] at ``time_s`` [s] (applied for ``t >= time_s``)."""
+
+    type: Literal["step"]
+    time_s: float = Field(0.0, ge=0.0)
+    delta_m_s: float
+
+
+class VelocityRamp(_Model):
+    """A velocity ramp by ``delta_m_s`` [m/s], linear from ``start_s`` to ``end_s`` [s], held after."""
+
+    type: Literal["ramp"]
+    start_s: float = Field(ge=0.0)
+    end_s: float
+    delta_m_s: float
+
+    _ordered = field_validator("end_s", mode="after")(_end_after_start)
+
+
+class AlphaStep(_Model):
+    """An angle-of-attack step of ``delta_deg`` [deg] at ``time_s`` [s] (applied for ``t >= time_s``)."""
+
+    type: Literal["step"]
+    time_s: float = Field(0.0, ge=0.0)
+    delta_deg: float
+
+
+class AlphaRamp(_Model):
+    """An angle-of-attack ramp by ``delta_deg`` [deg], linear from ``start_s`` to ``end_s`` [s], then held."""
+
+    type: Literal["ramp"]
+    start_s: float = Field(ge=0.0)
+    end_s: float
+    delta_deg: float
+
+    _ordered = field_validator("end_s", mode="after")(_end_after_start)
+
+
+VelocitySegment = Annotated[VelocityStep | VelocityRamp, Field(discriminator="type")]
+AlphaSegment = Annotated[AlphaStep | AlphaRamp, Field(discriminator="type")]
+
+
+def _segments_table(segments: tuple | list, key: str, scale: float) -> np.ndarray:
+    rows = []
+    for seg in segments:
+        delta = getattr(seg, key) * scale
+        if seg.type == "step":
+            rows.append((seg.time_s, seg.time_s, delta))
+        else:
+            rows.append((seg.start_s, seg.end_s, delta))
+    return np.array(rows, dtype=np.float64).reshape(len(rows), 3)
+
+
+def _evaluate(table: np.ndarray, t: Any) -> np.ndarray:
+    t = np.asarray(t, dtype=np.float64)
+    out = np.zeros_like(t)
+    for start, end, delta in table:
+        if end > start:
+            out = out + delta * np.clip((t - start) / (end - start), 0.0, 1.0)
+        else:
+            out = out + delta * (t >= start)
+    return out
+
+
+class Commands(_Model):
+    """Velocity and angle-of-attack command profiles, as offsets from the trim value.
+
+    Each channel's command is ``trim value + sum of its segments``; a step applies for ``t >= time_s``, a
+    ramp rises linearly from ``start_s`` to ``end_s`` and holds its ``delta`` after. Segments may overlap
+    (they add), which makes sequences of steps and ramps.
+
+    Parameters
+    ----------
+    velocity : list of VelocityStep | VelocityRamp
+        Velocity segments; each carries ``delta_m_s`` [m/s].
+    alpha : list of AlphaStep | AlphaRamp
+        Angle-of-attack segments; each carries ``delta_deg`` [deg].
+    prefilter_time_constant_s : float, default 0
+        Time constant [s] of a first-order command prefilter the kernel applies to both channels
+        (0: unshaped commands, as in the paper, which states no shaping).
+    """
+
+    velocity: tuple[VelocitySegment, ...] = ()
+    alpha: tuple[AlphaSegment, ...] = ()
+    prefilter_time_constant_s: float = Field(0.0, ge=0.0)
+
+    def segment_table(self, channel: Literal["velocity", "alpha"]) -> np.ndarray:
+        """The segments of one channel as an ``(n, 3)`` float array for compiled kernels.
+
+        Parameters
+        ----------
+        channel : {"velocity", "alpha"}
+            Which command.
+
+        Returns
+        -------
+        ndarray, shape (n, 3)
+            Rows ``(start_s, end_s, delta)`` with ``delta`` in SI (m/s, rad); a step has
+            ``start_s == end_s``.
+        """
+        if channel == "velocity":
+            return _segments_table(self.velocity, "delta_m_s", 1.0)
+        if channel == "alpha":
+            return _segments_table(self.alpha, "delta_deg", DEG)
+        raise ConfigError(f"channel={channel!r} must be 'velocity' or 'alpha'")
+
+    def velocity_offset_m_s(self, t: Any) -> np.ndarray:
+        """Velocity command offset from trim [m/s] at time(s) ``t`` [s] (before any prefilter)."""
+        return _evaluate(self.segment_table("velocity"), t)
+
+    def alpha_offset_rad(self, t: Any) -> np.ndarray:
+        """Angle-of-attack command offset from trim [rad] at time(s) ``t`` [s] (before any prefilter)."""
+        return _evaluate(self.segment_table("alpha"), t)
+
+
+# --- controller ---------------------------------------------------------------------------------------------
+def _range_text(name: str) -> str:
+    lo, lo_inc, hi, hi_inc, _ = GAIN_RANGES[name]
+    return f"{'[' if lo_inc else '('}{lo:g}, {hi:g}{']' if hi_inc else ')'}"
+
+
+class Controller(_Model):
+    """Controller options (paper Section 4) and gain overrides of paper Tables 3-4.
+
+    Parameters
+    ----------
+    alpha_law : {"parameter_adaptive", "uncertainty_estimation"}
+        Angle-of-attack loop law: the paper's parameter-adaptive reaching gain (Eq. (39)-(40)) or the
+        uncertainty-estimation law (Eq. (20)-(21) applied to the alpha loop) used for the Fig. 2 comparison.
+    alpha_learning_gain : float, default 0
+        Learning gain lambda [-] of the uncertainty estimate when ``alpha_law="uncertainty_estimation"``.
+    error_units : {"rad", "deg"}
+        Unit of the tracking errors the gains act on (MODEL_NOTES §13.8: ``sig^gamma`` is not
+        scale-invariant, so the same gains mean different controllers in radians and degrees).
+    omega_q_s : float, default 0.05
+        The constant ``omega_q`` [s] of the pitch-rate command filter ``q_cmd' = (q_c - q_cmd) / omega_q``
+        (paper Eq. (55)); as written it acts as a time constant (MODEL_NOTES §13.9).
+    l2_hat_alpha0 : float, default 0
+        Initial adaptive reaching gain ``l2_hat_alpha(0)`` (Eq. (39)-(40); MODEL_NOTES §13.10).
+    d_hat_q0 : float, default 0
+        Initial pitch-loop uncertainty estimate ``d_hat_q(0)`` (Eq. (53)-(54)), in the controller's error
+        units per second squared.
+    gains : dict, default {}
+        Overrides per loop ``"alpha" | "velocity" | "pitch"``, each a mapping of gain name
+        (``k1, gamma1, k2, gamma2, l1, l2, eta, lam, mu``) to value, checked against :data:`GAIN_RANGES`.
+    """
+
+    alpha_law: Literal["parameter_adaptive", "uncertainty_estimation"] = "parameter_adaptive"
+    alpha_learning_gain: float = Field(0.0, ge=0.0)
+    error_units: Literal["rad", "deg"] = "rad"
+    omega_q_s: float = Field(0.05, gt=0.0)
+    l2_hat_alpha0: float = Field(0.0, ge=0.0)
+    d_hat_q0: float = 0.0
+    gains: dict[str, dict[str, float]] = Field(default_factory=dict)
+
+    @field_validator("gains", mode="after")
+    @classmethod
+    def _check_gains(cls, gains: dict[str, dict[str, float]]) -> dict[str, dict[str, float]]:
+        for loop, values in gains.items():
+            if loop not in LOOPS:
+                raise PydanticCustomError(
+                    "ahv_gain_key",
+                    "{loop} is not a controller loop; expected one of {expected}",
+                    {"loop": loop, "expected": ", ".join(LOOPS)},
+                )
+            for name, value in values.items():
+                where = f"{loop}.{name}"
+                if name not in GAIN_RANGES:
+                    raise PydanticCustomError(
+                        "ahv_gain_key",
+                        "{where} is not a gain; expected one of {expected}",
+                        {"where": where, "expected": ", ".join(GAIN_NAMES)},
+                    )
+                lo, lo_inc, hi, hi_inc, source = GAIN_RANGES[name]
+                ok = (value >= lo if lo_inc else value > lo) and (value <= hi if hi_inc else value < hi)
+                if not ok:
+                    raise PydanticCustomError(
+                        "ahv_gain_range",
+                        "{where} = {value} is outside {valid} (paper {source})",
+                        {"where": where, "value": f"{value:g}", "valid": _range_text(name), "source": source},
+                    )
+        return gains
+
+    def resolved_gains(self) -> dict[str, Any]:
+        """The default gain sets of paper Tables 3-4 with this scenario's overrides applied.
+
+        Only :attr:`gains` is applied; ``alpha_law``, ``alpha_learning_gain`` and ``l2_hat_alpha0`` are
+        interpreted by the simulation kernel.
+
+        Returns
+        -------
+        dict of str to ahv.control.SlidingGains
+            Keys ``"alpha"``, ``"velocity"``, ``"pitch"``.
+        """
+        import dataclasses
+
+        from ahv.control import ALPHA_GAINS, PITCH_GAINS, VELOCITY_GAINS
+
+        defaults = {"alpha": ALPHA_GAINS, "velocity": VELOCITY_GAINS, "pitch": PITCH_GAINS}
+        return {loop: dataclasses.replace(g, **self.gains.get(loop, {})) for loop, g in defaults.items()}
+
+
+# --- perturbation and disturbance ---------------------------------------------------------------------------
+class Perturbation(_Model):
+    """Scale factors on the nominal thrust, drag and pitching moment (paper Eq. (59)), each in [0.5, 1.5]."""
+
+    thrust: float = Field(1.0, ge=0.5, le=1.5, description="T = thrust * T_nominal [-].")
+    drag: float = Field(1.0, ge=0.5, le=1.5, description="D = drag * D_nominal [-].")
+    moment: float = Field(1.0, ge=0.5, le=1.5, description="M_y = moment * M_y,nominal [-].")
+
+    @property
+    def active(self) -> bool:
+        """True when any factor differs from 1."""
+        return (self.thrust, self.drag, self.moment) != (1.0, 1.0, 1.0)
+
+
+class Disturbance(_Model):
+    """Additive disturbances on alpha-dot and q-dot (paper Eq. (57)-(58)).
+
+    ``Delta alpha' = alpha_amplitude_deg_s sin(alpha_omega_rad_s t)`` [deg/s] and
+    ``Delta q' = q_amplitude_deg_s2 sin(q_omega_rad_s t)`` [deg/s^2]; the paper's values are the defaults
+    (0.02 deg/s at 0.029 pi rad/s, 1 deg/s^2 at 0.0286 pi rad/s).
+    """
+
+    enabled: bool = False
+    alpha_amplitude_deg_s: float = 0.02
+    alpha_omega_rad_s: float = 0.029 * math.pi
+    q_amplitude_deg_s2: float = 1.0
+    q_omega_rad_s: float = 0.0286 * math.pi
+
+    @property
+    def alpha_amplitude_rad_s(self) -> float:
+        """Amplitude of the alpha-dot disturbance [rad/s] (0 when disabled)."""
+        return self.alpha_amplitude_deg_s * DEG if self.enabled else 0.0
+
+    @property
+    def q_amplitude_rad_s2(self) -> float:
+        """Amplitude of the q-dot disturbance [rad/s^2] (0 when disabled)."""
+        return self.q_amplitude_deg_s2 * DEG if self.enabled else 0.0
+
+
+# --- scenario -----------------------------------------------------------------------------------------------
+class Scenario(_Model):
+    """One closed-loop run: flight condition, plant, commands, controller, uncertainties, integration.
+
+    Parameters
+    ----------
+    name : str
+        Short identifier; also the stem of saved result files.
+    description : str
+        Free text.
+    flight : Flight
+        Trim condition the run starts from.
+    model : {"rigid", "weak", "strong"}
+        Plant: rigid (paper Eq. (33)), weakly coupled (WCFDM, Eq. (1)) or strongly coupled (SCFDM,
+        Eq. (2)-(4)).
+    force_source : {"direct", "table"}
+        First-principles forces at every evaluation, or the 7-D force table.
+    duration_s : float
+        Simulated time [s], > 0.
+    dt_s : float
+        Fixed RK4 step [s], in (0, 0.01].
+    save_rate_hz : float
+        Saved-sample rate [Hz]; ``1 / (dt_s * save_rate_hz)`` must be an integer (the decimation).
+    commands, controller, perturbation, disturbance
+        See :class:`Commands`, :class:`Controller`, :class:`Perturbation`, :class:`Disturbance`.
+    """
+
+    name: str = Field(min_length=1)
+    description: str = ""
+    flight: Flight = Flight()
+    model: Literal["rigid", "weak", "strong"] = "strong"
+    force_source: Literal["direct", "table"] = "table"
+    duration_s: float = Field(100.0, gt=0.0)
+    dt_s: float = Field(0.001, gt=0.0, le=0.01)
+    save_rate_hz: float = Field(100.0, gt=0.0)
+    commands: Commands = Commands()
+    controller: Controller = Controller()
+    perturbation: Perturbation = Perturbation()
+    disturbance: Disturbance = Disturbance()
+
+    @model_validator(mode="after")
+    def _check_steps(self) -> Scenario:
+        ratio = 1.0 / (self.dt_s * self.save_rate_hz)
+        n = round(ratio)
+        if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
+            raise ValueError(
+                f"save_rate_hz={self.save_rate_hz:g} must give an integer number of dt_s={self.dt_s:g} steps "
+                f"per saved sample, got 1/(dt_s*save_rate_hz) = {ratio:.6g}"
+            )
+        if self.duration_s < self.dt_s:
+            raise ValueError(f"duration_s={self.duration_s:g} must be >= dt_s={self.dt_s:g}")
+        return self
+
+    @property
+    def save_every_steps(self) -> int:
+        """Integration steps per saved sample, ``round(1 / (dt_s * save_rate_hz))``."""
+        return round(1.0 / (self.dt_s * self.save_rate_hz))
+
+    @property
+    def n_steps(self) -> int:
+        """Number of RK4 steps, ``ceil(duration_s / dt_s)`` (to within 1e-9 steps)."""
+        return math.ceil(self.duration_s / self.dt_s - 1e-9)
+
+    @property
+    def uncertain(self) -> bool:
+        """True when disturbances or perturbations are active (the Fig. 4 situation)."""
+        return self.disturbance.enabled or self.perturbation.active
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario as plain JSON/TOML types (every field, defaults included)."""
+        return self.model_dump(mode="json")
+
+    def to_toml(self) -> str:
+        """The scenario as a TOML document that :func:`load_scenario` reads back to an equal scenario.
+
+        Examples
+        --------
+        >>> s = load_scenario("fig4")
+        >>> Scenario.from_toml_string(s.to_toml()) == s
+        True
+        """
+        import tomli_w
+
+        return tomli_w.dumps(self.to_dict())
+
+    @classmethod
+    def from_toml_string(cls, text: str, source: str = "<string>") -> Scenario:
+        """Parse and validate a TOML document; errors become :class:`~ahv.errors.ConfigError`."""
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"scenario {source}: invalid TOML: {exc}") from None
+        return _validate(data, source)
+
+
+# --- loading ------------------------------------------------------------------------------------------------
+def _loc_text(loc: tuple) -> str:
+    parts: list[str] = []
+    prev_index = False
+    for item in loc:
+        if isinstance(item, int):
+            parts.append(f"[{item}]")
+            prev_index = True
+            continue
+        if prev_index and item in ("step", "ramp"):  # discriminated-union tag, not a field
+            prev_index = False
+            continue
+        prev_index = False
+        parts.append(f".{item}" if parts else str(item))
+    return "".join(parts)
+
+
+def format_validation_error(exc: ValidationError, source: str = "") -> str:
+    """One line per pydantic error, joined by ``"; "``: ``field.path: problem``.
+
+    Parameters
+    ----------
+    exc : pydantic.ValidationError
+        The error.
+    source : str
+        Prefix, e.g. ``"scenario fig3.toml"``.
+
+    Returns
+    -------
+    str
+        e.g. ``"scenario fig3.toml: duration_s: Input should be greater than 0"``.
+    """
+    items = []
+    for err in exc.errors(include_url=False):
+        path = _loc_text(tuple(err.get("loc", ())))
+        msg = str(err.get("msg", "")).removeprefix("Value error, ")
+        if err.get("type") in ("ahv_gain_key", "ahv_gain_range"):
+            items.append(f"{path}.{msg}" if path else msg)
+        elif path:
+            if err.get("type") == "missing" or isinstance(err.get("input", {}), (dict, list, tuple)):
+                items.append(f"{path}: {msg}")
+            else:
+                items.append(f"{path}: {msg}, got {_short(err['input'])}")
+        else:
+            items.append(msg)
+    text = "; ".join(items)
+    return f"{source}: {text}" if source else text
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _validate(data: dict[str, Any], source: str) -> Scenario:
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(format_validation_error(exc, f"scenario {source}")) from None
+
+
+def _builtin_files() -> dict[str, Any]:
+    root = resources.files("ahv").joinpath(*_SCENARIO_DIR)
+    return {p.name[: -len(".toml")]: p for p in root.iterdir() if p.name.endswith(".toml")}
+
+
+def list_scenarios() -> dict[str, str]:
+    """Built-in scenarios and their descriptions.
+
+    Returns
+    -------
+    dict of str to str
+        ``name -> description``, sorted by name.
+
+    Examples
+    --------
+    >>> sorted(list_scenarios())
+    ['fig2a', 'fig2b', 'fig2c', 'fig3', 'fig4']
+    """
+    return {name: load_scenario(name).description for name in sorted(_builtin_files())}
+
+
+def load_scenario(name_or_path: str | os.PathLike[str]) -> Scenario:
+    """Load a built-in scenario by name, or a scenario TOML file by path.
+
+    Parameters
+    ----------
+    name_or_path : str or path-like
+        A built-in name (see :func:`list_scenarios`) or the path of a ``.toml`` file. A string that names
+        no built-in is read as a path. A file without a ``name`` key gets the file stem as its name.
+
+    Returns
+    -------
+    Scenario
+        The validated, frozen scenario.
+
+    Raises
+    ------
+    ConfigError
+        Unknown built-in, unreadable file, invalid TOML, or a validation error; the one-line message
+        names the file, the field path and the problem.
+    """
+    builtins = _builtin_files()
+    key = os.fspath(name_or_path)
+    if not isinstance(name_or_path, os.PathLike) and key in builtins:
+        text = builtins[key].read_text(encoding="utf-8")
+        source = f"{key} (built-in)"
+        data = _parse(text, source)
+    else:
+        path = Path(key)
+        if not path.is_file():
+            if path.suffix != ".toml" and os.sep not in key and "/" not in key:
+                raise ConfigError(
+                    f"scenario {key!r} is neither a built-in ({', '.join(sorted(builtins))}) nor a file"
+                )
+            raise ConfigError(f"scenario {key}: no such file")
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ConfigError(f"scenario {path}: cannot read: {exc}") from None
+        source = path.name
+        data = _parse(text, source)
+        data.setdefault("name", path.stem)
+    return _validate(data, source)
+
+
+def _parse(text: str, source: str) -> dict[str, Any]:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"scenario {source}: invalid TOML: {' '.join(str(exc).split())}") from None
