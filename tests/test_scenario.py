@@ -83,7 +83,7 @@ def test_fig2_variants_differ_only_in_the_alpha_law():
     a, b, c = (load_scenario(n).controller for n in ("fig2a", "fig2b", "fig2c"))
     assert a.alpha_law == "parameter_adaptive"
     assert (b.alpha_law, b.alpha_learning_gain) == ("uncertainty_estimation", 5.0)
-    assert (c.alpha_law, c.alpha_learning_gain) == ("uncertainty_estimation", 0.5)
+    assert (c.alpha_law, c.alpha_learning_gain) == ("uncertainty_estimation", 0.05)
     assert a == load_scenario("fig3").controller.model_copy(update={"alpha_learning_gain": 0.0})
 
 

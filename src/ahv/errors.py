@@ -24,6 +24,7 @@ DETACHED = 4  # oblique shock: theta > theta_max, no attached solution
 CHOKED = 5  # Rayleigh flow: heat addition beyond thermal choking
 NO_SOLUTION = 6  # an inverse relation has no root for this ratio
 NOT_CONVERGED = 7  # an iteration did not converge (should not happen inside the documented range)
+DIVERGED = 8  # a simulation's state left its divergence bounds
 
 STATUS_NAMES = {
     OK: "ok",
@@ -34,6 +35,7 @@ STATUS_NAMES = {
     CHOKED: "thermal choking",
     NO_SOLUTION: "no solution",
     NOT_CONVERGED: "not converged",
+    DIVERGED: "diverged",
 }
 
 
@@ -85,6 +87,7 @@ _DEFAULT_CLASSES: dict[int, type[AhvError]] = {
     CHOKED: ThermalChokingError,
     NO_SOLUTION: EnvelopeError,
     NOT_CONVERGED: ConvergenceError,
+    DIVERGED: SimulationError,
 }
 
 

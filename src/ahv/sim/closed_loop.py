@@ -25,7 +25,7 @@ import numpy as np
 from ahv.control.ahv_loops import CONTROLLER_DIAG, N_C, C, controller_kernel
 from ahv.dynamics.actuators import actuator_rhs_kernel
 from ahv.dynamics.eom import N_STATES, S, forces_at, rhs_kernel
-from ahv.errors import NONFINITE, OK
+from ahv.errors import DIVERGED, NONFINITE, OK
 
 CHANNELS = (
     "V", "alpha", "q", "h", "theta", "eta_f", "eta_f_dot", "eta_a", "eta_a_dot",
@@ -43,6 +43,10 @@ CHANNEL_UNITS = (
     "N/m", "N/m", "N/m", "N m/m",
 )  # fmt: skip
 N_Z = N_STATES + 4
+DIVERGENCE_BOUNDS = (0.5, 8.0 * math.pi / 180.0, 1.0, 30.0)
+"""A run has diverged when V leaves (1 -+ 0.5) V0, alpha leaves alpha0 +- 8 deg, |q| > 1 rad/s or |eta| > 30
+(choice: far outside any tracking transient of the paper's commands -- fig3 moves alpha by 1 deg and eta by
+~3.5 -- and reached before a runaway pitch-up unstarts the engine)."""
 N_CHANNELS = len(CHANNELS)
 _NDIAG = len(CONTROLLER_DIAG)
 
@@ -80,6 +84,36 @@ def _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, dz):
         dz[S.ALPHA] += dist[1] * math.sin(dist[2] * t)
         dz[S.Q] += dist[3] * math.sin(dist[4] * t)
     actuator_rhs_kernel(z[N_STATES:], cmd, ap, dz[N_STATES:])
+    return OK
+
+
+@numba.njit(cache=True)
+def rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, k1, k2, k3, k4, zt):
+    """One classical RK4 step of plant + actuators with the actuator commands ``cmd`` held; updates ``z``.
+
+    ``k1`` .. ``k4`` and ``zt`` are work arrays of length N_Z. Returns the first non-OK plant status (``z``
+    is then left unchanged).
+    """
+    st = _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, k1)
+    if st != OK:
+        return st
+    for i in range(N_Z):
+        zt[i] = z[i] + 0.5 * dt * k1[i]
+    st = _derivative(model, zt, cmd, t + 0.5 * dt, fp, dp, ap, dist, ts, tst, tn, td, k2)
+    if st != OK:
+        return st
+    for i in range(N_Z):
+        zt[i] = z[i] + 0.5 * dt * k2[i]
+    st = _derivative(model, zt, cmd, t + 0.5 * dt, fp, dp, ap, dist, ts, tst, tn, td, k3)
+    if st != OK:
+        return st
+    for i in range(N_Z):
+        zt[i] = z[i] + dt * k3[i]
+    st = _derivative(model, zt, cmd, t + dt, fp, dp, ap, dist, ts, tst, tn, td, k4)
+    if st != OK:
+        return st
+    for i in range(N_Z):
+        z[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     return OK
 
 
@@ -156,6 +190,14 @@ def run_kernel(
         for i in range(N_Z):
             if not math.isfinite(z[i]):
                 return rows, NONFINITE, step
+        if (
+            abs(z[S.V] - z0[S.V]) > DIVERGENCE_BOUNDS[0] * z0[S.V]
+            or abs(z[S.ALPHA] - z0[S.ALPHA]) > DIVERGENCE_BOUNDS[1]
+            or abs(z[S.Q]) > DIVERGENCE_BOUNDS[2]
+            or abs(z[S.ETA_F]) > DIVERGENCE_BOUNDS[3]
+            or abs(z[S.ETA_A]) > DIVERGENCE_BOUNDS[3]
+        ):
+            return rows, DIVERGED, step
         st = controller_kernel(z[:N_STATES], z[N_STATES:], c, vf, vf_dot, af, af_dot, step == 0, cp, fp, dpd,
                                ts, tst, tn, td, cdot, cmd, diag)  # fmt: skip
         if st != OK:
@@ -169,6 +211,9 @@ def run_kernel(
             row = out[rows]
             for i in range(N_Z):
                 row[i] = z[i]
+            actuator_rhs_kernel(z[N_STATES:], cmd, ap, k1[N_STATES:])  # rates the positions actually move at
+            row[10] = k1[N_STATES]
+            row[12] = k1[N_STATES + 2]
             row[13], row[14], row[15], row[16] = vf, af, diag[0], c[C.Q_CMD]
             row[17], row[18] = cmd[0], cmd[1]
             row[19], row[20], row[21] = diag[1], diag[2], diag[3]
@@ -177,27 +222,9 @@ def run_kernel(
             rows += 1
         if step == n_steps:
             break
-        # RK4 on plant + actuators with the sampled commands held
-        st = _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, k1)
+        st = rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, k1, k2, k3, k4, zt)
         if st != OK:
             return rows, st, step
-        for i in range(N_Z):
-            zt[i] = z[i] + 0.5 * dt * k1[i]
-        st = _derivative(model, zt, cmd, t + 0.5 * dt, fp, dp, ap, dist, ts, tst, tn, td, k2)
-        if st != OK:
-            return rows, st, step
-        for i in range(N_Z):
-            zt[i] = z[i] + 0.5 * dt * k2[i]
-        st = _derivative(model, zt, cmd, t + 0.5 * dt, fp, dp, ap, dist, ts, tst, tn, td, k3)
-        if st != OK:
-            return rows, st, step
-        for i in range(N_Z):
-            zt[i] = z[i] + dt * k3[i]
-        st = _derivative(model, zt, cmd, t + dt, fp, dp, ap, dist, ts, tst, tn, td, k4)
-        if st != OK:
-            return rows, st, step
-        for i in range(N_Z):
-            z[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         # project the actuator positions onto their limits (RK4 can step a hair past a stop)
         z[N_STATES] = min(max(z[N_STATES], ap[2]), ap[3])
         z[N_STATES + 2] = min(max(z[N_STATES + 2], ap[7]), ap[8])

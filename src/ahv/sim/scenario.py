@@ -24,8 +24,8 @@ Built-in scenarios (``src/ahv/data/scenarios/*.toml``, listed by :func:`list_sce
     this model the adverse corner T x 0.8, D x 1.2 cannot settle the +50 m/s step within 100 s).
 ``fig2a`` / ``fig2b`` / ``fig2c``
     Paper Fig. 2: the ``fig3`` commands with the parameter-adaptive alpha law (a) and the
-    uncertainty-estimation alpha law with a large (b, lambda = 5) and a small (c, lambda = 0.5) learning gain.
-    The paper gives no lambda values; 5 and 0.5 are placeholders a decade apart.
+    uncertainty-estimation alpha law with a large (b, lambda = 5) and a small (c, lambda = 0.05) learning
+    gain. The paper gives no lambda values; these show the behaviours it describes (overshoot; slow tail).
 
 Examples
 --------

@@ -17,7 +17,7 @@ from ahv.control.smc import ALPHA_GAINS, GAIN_FIELDS, PITCH_GAINS, VELOCITY_GAIN
 from ahv.dynamics import DynamicModel
 from ahv.dynamics.actuators import ActuatorParams
 from ahv.dynamics.eom import N_STATES
-from ahv.errors import NONFINITE, OK, STATUS_NAMES, ConfigError
+from ahv.errors import DIVERGED, NONFINITE, OK, STATUS_NAMES, ConfigError
 from ahv.sim.closed_loop import CHANNEL_UNITS, CHANNELS, N_CHANNELS, N_Z, run_kernel
 from ahv.units import DEG
 
@@ -132,12 +132,13 @@ def simulate(scenario, *, force_model=None, table=None, progress: bool = False):
     if status == OK:
         kind, message = "ok", ""
     else:
-        kind = "diverged" if status == NONFINITE else "envelope"
-        message = (
-            f"run stopped at t = {step * dt:.3f} s ({STATUS_NAMES.get(status, status)}): "
-            + ("a state or a control became non-finite" if status == NONFINITE
-               else "the state left the force model's or table's valid range")
-        )  # fmt: skip
+        kind = "diverged" if status in (NONFINITE, DIVERGED) else "envelope"
+        why = {
+            NONFINITE: "a state or a control became non-finite",
+            DIVERGED: "the state left the divergence bounds (|dV| > 50 % V0, |d alpha| > 8 deg, |q| > 1 "
+            "rad/s or |eta| > 30)",
+        }.get(status, "the state left the force model's or table's valid range")
+        message = f"run stopped at t = {step * dt:.3f} s ({STATUS_NAMES.get(status, status)}): {why}"
     t = np.arange(rows) * save_every * dt
     channels = {name: out[:rows, j].copy() for j, name in enumerate(CHANNELS)}
     info = {

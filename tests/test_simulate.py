@@ -1,0 +1,183 @@
+"""Closed-loop simulation: the paper's Fig. 2-4 behaviour, integrator accuracy, failure handling."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from ahv.analysis.trim import trim
+from ahv.dynamics import DynamicModel
+from ahv.dynamics.actuators import ActuatorParams
+from ahv.sim.closed_loop import N_Z, _derivative, rk4_step
+from ahv.sim.metrics import compute_metrics
+from ahv.sim.scenario import load_scenario
+from ahv.sim.simulate import simulate
+
+DEG = math.pi / 180
+
+
+def direct(name, **update):
+    """A built-in scenario on the direct force kernel (no table build needed)."""
+    return load_scenario(name).model_copy(update={"force_source": "direct", **update})
+
+
+@pytest.fixture(scope="module")
+def fig3():
+    return simulate(direct("fig3"))
+
+
+def _check_actuator_limits(r):
+    ap = ActuatorParams()
+    tol = 1e-9
+    assert np.all(np.abs(r["delta_e"]) <= ap.delta_e_max + tol)
+    assert np.all(np.abs(r["delta_e_dot"]) <= ap.delta_e_rate_max * (1 + 1e-9))
+    assert np.all((r["phi"] >= ap.phi_min - tol) & (r["phi"] <= ap.phi_max + tol))
+    assert np.all(np.abs(r["phi_dot"]) <= ap.phi_rate_max * (1 + 1e-9))
+
+
+def _oscillation(r, name, t0, t1):
+    """RMS of eta minus its 2-s moving average over [t0, t1): the flexible oscillation left in the signal."""
+    x, t = r[name], r.t
+    window = int(round(2.0 / (t[1] - t[0])))
+    smooth = np.convolve(x, np.ones(window) / window, mode="same")
+    sel = (t >= t0) & (t < t1)
+    return float(np.sqrt(np.mean((x[sel] - smooth[sel]) ** 2)))
+
+
+def test_fig3_tracks_as_the_paper_reports(fig3):
+    r = fig3
+    assert r.status == "ok"
+    t = r.t
+    e_v = np.abs(r["V"] - r["V_cmd"])
+    e_a = np.abs(r["alpha"] - r["alpha_cmd"]) / DEG
+    # paper Section 5: V tracks the +50 m/s step within 40-50 s; issue: within 1 m/s by 60 s and staying
+    assert np.all(e_v[t >= 60.0] < 1.0)
+    # alpha overshoots early, then converges to its command (within 0.05 deg)
+    overshoot = np.max(r["alpha"] - r["alpha_cmd"][-1]) / DEG
+    assert overshoot > 0.0
+    assert np.all(e_a[t >= 10.0] < 0.05)
+    # the fuel actuator saturates at the start (paper: "reach the maximum throttle limit at the beginning")
+    assert np.max(r["phi"]) == pytest.approx(0.55, abs=1e-9)
+    _check_actuator_limits(r)
+    # no growing oscillation of the beams: what is left late is smaller than what the steps excite early
+    for name in ("eta_f", "eta_a"):
+        assert _oscillation(r, name, 70.0, 98.0) <= _oscillation(r, name, 1.0, 29.0)
+
+
+def test_fig4_still_tracks_under_perturbation_and_disturbance():
+    r = simulate(direct("fig4"))
+    assert r.status == "ok"
+    t, e_v = r.t, np.abs(r["V"] - r["V_cmd"])
+    e_a = np.abs(r["alpha"] - r["alpha_cmd"]) / DEG
+    assert np.all(e_v[t >= 80.0] < 1.0)
+    assert np.all(e_a[t >= 20.0] < 0.05)
+    _check_actuator_limits(r)
+
+
+def test_fig3_through_the_force_table_agrees_with_direct(fig3):
+    r = simulate(load_scenario("fig3"))  # built-in: table source (default grid, cached)
+    assert r.status == "ok"
+    # table interpolation error near trim is 0.2-0.7 % RMS (tests/test_table.py): small tracking differences
+    assert np.max(np.abs(r["V"] - fig3["V"])) < 1.0
+    assert np.max(np.abs(r["alpha"] - fig3["alpha"])) / DEG < 0.05
+    assert abs(r["V"][-1] - fig3["V"][-1]) < 0.1
+
+
+def test_time_step_convergence():
+    # issue: dt = 1 ms against 0.5 ms, max |dV| < 0.05 m/s and |d alpha| < 0.005 deg (40 s of fig3)
+    a = simulate(direct("fig3", duration_s=40.0))
+    b = simulate(direct("fig3", duration_s=40.0, dt_s=0.0005))
+    np.testing.assert_allclose(a.t, b.t)
+    assert np.max(np.abs(a["V"] - b["V"])) < 0.05
+    assert np.max(np.abs(a["alpha"] - b["alpha"])) / DEG < 0.005
+
+
+def test_rk4_matches_dop853_on_a_smooth_segment():
+    """Plant + actuators with held commands for 2 s from the SCFDM trim: RK4 at 1 ms vs DOP853 at 1e-12."""
+    dyn = DynamicModel("strong")
+    op = trim(dyn, 8.0, 26_000.0)
+    ap = ActuatorParams().to_array()
+    z0 = np.zeros(N_Z)
+    z0[:9] = op.x
+    z0[9], z0[11] = op.u
+    cmd = np.array([op.u[0] + 0.5 * DEG, op.u[1] + 0.02])  # small steps: no rate or position limit active
+    dist = np.zeros(5)
+    args = (dyn.fp, dyn.dp, ap, dist, *dyn.tab)
+
+    def f(t, z):
+        dz = np.empty(N_Z)
+        assert _derivative(2, z, cmd, t, *args, dz) == 0
+        return dz
+
+    ref = solve_ivp(f, (0.0, 2.0), z0, method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
+    z = z0.copy()
+    work = [np.empty(N_Z) for _ in range(5)]
+    dt = 1e-3
+    for k in range(2000):
+        assert rk4_step(2, z, cmd, k * dt, dt, *args, *work) == 0
+    expected = ref.sol(2.0)
+    scale = np.maximum(np.abs(expected), [1, DEG, DEG, 1, DEG, 1e-2, 1e-1, 1e-2, 1e-1, DEG, DEG, 1e-2, 1e-2])
+    assert np.max(np.abs(z - expected) / scale) < 1e-6
+
+
+def test_parameter_adaptive_alpha_law_against_uncertainty_estimation_fig2():
+    """Paper Fig. 2: UE with a large learning gain overshoots more, with a small one converges slower."""
+    runs = {name: simulate(direct(name, duration_s=40.0)) for name in ("fig2a", "fig2b", "fig2c")}
+    report = {}
+    for name, r in runs.items():
+        assert r.status == "ok"
+        e = np.abs(r["alpha"] - r["alpha_cmd"]) / DEG
+        late = np.nonzero(e > 0.01)[0]
+        report[name] = {
+            "overshoot_deg": float(np.max(r["alpha"] - r["alpha_cmd"][-1]) / DEG),
+            "within_0.01deg_after_s": float(r.t[late[-1]]) if late.size else 0.0,
+        }
+    print("\nFig. 2 (alpha loop):", json.dumps(report, indent=1))
+    pa, ue_large, ue_small = report["fig2a"], report["fig2b"], report["fig2c"]
+    assert ue_large["overshoot_deg"] > 2 * pa["overshoot_deg"]
+    assert ue_small["within_0.01deg_after_s"] > 2 * pa["within_0.01deg_after_s"]
+
+
+def test_unstable_gains_end_diverged_with_the_partial_result_kept(tmp_path):
+    s = direct("fig3", duration_s=10.0)
+    s = s.model_copy(
+        update={"controller": s.controller.model_copy(update={"gains": {"pitch": {"lam": 2000.0}}})}
+    )
+    r = simulate(s)
+    assert r.status == "diverged"
+    assert "divergence bounds" in r.message and "t = " in r.message
+    assert 10 < len(r.t) < 1001 and np.all(np.isfinite(r["V"]))
+    paths = r.save(tmp_path, formats=("csv", "netcdf"))
+    assert all(p.exists() and p.stat().st_size > 0 for p in paths.values())
+
+
+def test_cli_simulate_exit_code_and_files_for_a_diverging_scenario(tmp_path):
+    toml = tmp_path / "unstable.toml"
+    toml.write_text(
+        'name = "unstable"\nforce_source = "direct"\nduration_s = 10.0\n'
+        '[[commands.velocity]]\ntype = "step"\ntime_s = 0.0\ndelta_m_s = 50.0\n'
+        '[[commands.alpha]]\ntype = "step"\ntime_s = 0.0\ndelta_deg = 1.0\n'
+        "[controller.gains.pitch]\nlam = 2000.0\n"
+    )
+    out = tmp_path / "out"
+    r = subprocess.run(
+        [sys.executable, "-m", "ahv", "simulate", str(toml), "--out", str(out), "--json", "--no-plot"],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert r.returncode == 3, r.stderr
+    assert r.stderr.strip().count("\n") == 0 and "diverged" in r.stderr
+    data = json.loads(r.stdout)
+    assert data["status"] == "diverged"
+    assert any(out.iterdir())
+
+
+def test_metrics_of_fig3(fig3):
+    m = compute_metrics(fig3)
+    assert m["status"] == "ok"
+    assert m["V_settling_time_1ms_s"] <= 60.0
+    assert abs(m["final_V_error_m_s"]) < 1.0 and abs(m["final_alpha_error_deg"]) < 0.05
+    assert m["phi_saturation_time_s"] > 0.0  # Phi at its 0.55 limit early on (paper Section 5)
