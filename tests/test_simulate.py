@@ -14,7 +14,7 @@ from ahv.dynamics import DynamicModel
 from ahv.dynamics.actuators import ActuatorParams
 from ahv.sim.closed_loop import N_Z, _derivative, rk4_step
 from ahv.sim.metrics import compute_metrics
-from ahv.sim.scenario import load_scenario
+from ahv.sim.scenario import InitialOffset, Plant, load_scenario
 from ahv.sim.simulate import simulate
 
 DEG = math.pi / 180
@@ -105,7 +105,7 @@ def test_rk4_matches_dop853_on_a_smooth_segment():
     z0[:9] = op.x
     z0[9], z0[11] = op.u
     cmd = np.array([op.u[0] + 0.5 * DEG, op.u[1] + 0.02])  # small steps: no rate or position limit active
-    dist = np.zeros(5)
+    dist = np.zeros(7)
     args = (dyn.fp, dyn.dp, ap, dist, *dyn.tab)
 
     def f(t, z):
@@ -181,3 +181,17 @@ def test_metrics_of_fig3(fig3):
     assert m["V_settling_time_1ms_s"] <= 60.0
     assert abs(m["final_V_error_m_s"]) < 1.0 and abs(m["final_alpha_error_deg"]) < 0.05
     assert m["phi_saturation_time_s"] > 0.0  # Phi at its 0.55 limit early on (paper Section 5)
+
+
+def test_plant_dispersions_and_initial_offsets_reach_the_plant():
+    base = direct("fig3", duration_s=2.0)
+    nominal = simulate(base)
+    off = simulate(base.model_copy(update={"initial_offset": InitialOffset(V_m_s=10.0, alpha_deg=0.5)}))
+    assert off["V"][0] == pytest.approx(nominal["V"][0] + 10.0)
+    assert off["alpha"][0] == pytest.approx(nominal["alpha"][0] + 0.5 * DEG)
+    assert off["V_cmd"][0] == nominal["V_cmd"][0]  # commands stay relative to the trim
+    heavy = simulate(base.model_copy(update={"plant": Plant(mass_factor=1.1, density_factor=1.05)}))
+    # density factor scales every force output at the same state (row 0 is the common trimmed state)
+    assert heavy["lift"][0] == pytest.approx(1.05 * nominal["lift"][0], rel=1e-12)
+    assert heavy["thrust"][0] == pytest.approx(1.05 * nominal["thrust"][0], rel=1e-12)
+    assert heavy.status == "ok" and not np.allclose(heavy["V"], nominal["V"])

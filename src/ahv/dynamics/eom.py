@@ -80,7 +80,7 @@ DP = IntEnum(
         "M", "IY", "G", "R_E", "OMEGA_F", "OMEGA_A", "ZETA_F", "ZETA_A",
         "LAMBDA_F", "LAMBDA_A", "PSI_F", "PSI_A",
         "ALPHA_GRAVITY_PAPER", "STRONG_GRAVITY_TWICE", "V_CENTRIPETAL", "FORCE_SOURCE", "TABLE_POLICY",
-        "K_T", "K_D", "K_M",
+        "K_T", "K_D", "K_M", "K_RHO",
     ],
     start=0,
 )  # fmt: skip
@@ -100,7 +100,11 @@ def forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data):
             x[S.H], x[S.V], x[S.ALPHA], x[S.ETA_F], x[S.ETA_A], u[0], u[1],
             x[S.Q], x[S.ETA_F_DOT], x[S.ETA_A_DOT], fp, np.empty(0),
         )  # fmt: skip
-    return lift, dp[DP.K_D] * drag, dp[DP.K_M] * mom, dp[DP.K_T] * thrust, n_f, n_a, st
+    k = dp[DP.K_RHO]  # density factor: every pressure and mass flow of the inviscid model scales with rho
+    drag *= dp[DP.K_D]
+    mom *= dp[DP.K_M]
+    thrust *= dp[DP.K_T]
+    return k * lift, k * drag, k * mom, k * thrust, k * n_f, k * n_a, st
 
 
 @numba.njit(cache=True)
@@ -301,10 +305,12 @@ def pack_dynamics(
     force_source: str = "direct",
     perturbation: tuple[float, float, float] = (1.0, 1.0, 1.0),
     table_policy: int = 0,
+    density_factor: float = 1.0,
 ) -> np.ndarray:
     """Dynamics parameter vector (layout :class:`DP`) from a vehicle, options and the force source.
 
-    ``perturbation`` holds the paper Eq. (59) scale factors (k_T, k_D, k_M) on T, D and M_y.
+    ``perturbation`` holds the paper Eq. (59) scale factors (k_T, k_D, k_M) on T, D and M_y;
+    ``density_factor`` scales all six force outputs (a free-stream density deviation at fixed T and Mach).
     """
     from ahv.forces.structure import beam_modes
 
@@ -325,4 +331,5 @@ def pack_dynamics(
     dp[DP.FORCE_SOURCE] = float(force_source == "table")
     dp[DP.TABLE_POLICY] = float(table_policy)
     dp[DP.K_T], dp[DP.K_D], dp[DP.K_M] = perturbation
+    dp[DP.K_RHO] = density_factor
     return dp

@@ -81,8 +81,8 @@ def _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, dz):
     if st != OK:
         return st
     if dist[0] > 0.5:  # paper Eq. (57)-(58): additive on alpha-dot [rad/s] and q-dot [rad/s^2]
-        dz[S.ALPHA] += dist[1] * math.sin(dist[2] * t)
-        dz[S.Q] += dist[3] * math.sin(dist[4] * t)
+        dz[S.ALPHA] += dist[1] * math.sin(dist[2] * t + dist[5])
+        dz[S.Q] += dist[3] * math.sin(dist[4] * t + dist[6])
     actuator_rhs_kernel(z[N_STATES:], cmd, ap, dz[N_STATES:])
     return OK
 
@@ -144,8 +144,9 @@ def run_kernel(
         First-order command prefilter time constant [s]; 0 passes the raw profile.
     cp, fp, dp, dpd, ap : ndarray
         Controller, force, plant-dynamics, design-model-dynamics and actuator parameters.
-    dist : ndarray (5,)
-        (enabled, alpha amplitude [rad/s], alpha omega [rad/s], q amplitude [rad/s^2], q omega [rad/s]).
+    dist : ndarray (7,)
+        (enabled, alpha amplitude [rad/s], alpha omega [rad/s], q amplitude [rad/s^2], q omega [rad/s],
+        alpha phase [rad], q phase [rad]).
     ts, tst, tn, td : ndarray
         Force-table arrays (empty for the direct source).
     out : ndarray (n_rows, N_CHANNELS)

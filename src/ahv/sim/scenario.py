@@ -351,16 +351,18 @@ class Perturbation(_Model):
 class Disturbance(_Model):
     """Additive disturbances on alpha-dot and q-dot (paper Eq. (57)-(58)).
 
-    ``Delta alpha' = alpha_amplitude_deg_s sin(alpha_omega_rad_s t)`` [deg/s] and
-    ``Delta q' = q_amplitude_deg_s2 sin(q_omega_rad_s t)`` [deg/s^2]; the paper's values are the defaults
-    (0.02 deg/s at 0.029 pi rad/s, 1 deg/s^2 at 0.0286 pi rad/s).
+    ``Delta alpha' = alpha_amplitude_deg_s sin(alpha_omega_rad_s t + alpha_phase_rad)`` [deg/s] and
+    ``Delta q' = q_amplitude_deg_s2 sin(q_omega_rad_s t + q_phase_rad)`` [deg/s^2]; the paper's values are
+    the defaults (0.02 deg/s at 0.029 pi rad/s, 1 deg/s^2 at 0.0286 pi rad/s, zero phase).
     """
 
     enabled: bool = False
     alpha_amplitude_deg_s: float = 0.02
     alpha_omega_rad_s: float = 0.029 * math.pi
+    alpha_phase_rad: float = 0.0
     q_amplitude_deg_s2: float = 1.0
     q_omega_rad_s: float = 0.0286 * math.pi
+    q_phase_rad: float = 0.0
 
     @property
     def alpha_amplitude_rad_s(self) -> float:
@@ -371,6 +373,32 @@ class Disturbance(_Model):
     def q_amplitude_rad_s2(self) -> float:
         """Amplitude of the q-dot disturbance [rad/s^2] (0 when disabled)."""
         return self.q_amplitude_deg_s2 * DEG if self.enabled else 0.0
+
+
+class Plant(_Model):
+    """Off-nominal plant parameters (Monte Carlo dispersions); the controller keeps the nominal design model.
+
+    ``density_factor`` scales the free-stream density at fixed temperature and Mach number: every pressure
+    and mass flow of the inviscid force model scales with it, so it multiplies all six force outputs.
+    """
+
+    mass_factor: float = Field(1.0, ge=0.5, le=1.5, description="m = mass_factor * m_nominal [-].")
+    inertia_factor: float = Field(1.0, ge=0.5, le=1.5, description="I_y = inertia_factor * I_y [-].")
+    density_factor: float = Field(1.0, ge=0.5, le=1.5, description="rho = density_factor * rho_US76 [-].")
+
+    @property
+    def active(self) -> bool:
+        """True when any factor differs from 1."""
+        return (self.mass_factor, self.inertia_factor, self.density_factor) != (1.0, 1.0, 1.0)
+
+
+class InitialOffset(_Model):
+    """Offsets added to the trimmed initial state (Monte Carlo dispersions)."""
+
+    V_m_s: float = Field(0.0, ge=-200.0, le=200.0)
+    alpha_deg: float = Field(0.0, ge=-3.0, le=3.0)
+    q_deg_s: float = Field(0.0, ge=-10.0, le=10.0)
+    h_m: float = Field(0.0, ge=-2000.0, le=2000.0)
 
 
 # --- scenario -----------------------------------------------------------------------------------------------
@@ -396,8 +424,9 @@ class Scenario(_Model):
         Fixed RK4 step [s], in (0, 0.01].
     save_rate_hz : float
         Saved-sample rate [Hz]; ``1 / (dt_s * save_rate_hz)`` must be an integer (the decimation).
-    commands, controller, perturbation, disturbance
-        See :class:`Commands`, :class:`Controller`, :class:`Perturbation`, :class:`Disturbance`.
+    commands, controller, perturbation, disturbance, plant, initial_offset
+        See :class:`Commands`, :class:`Controller`, :class:`Perturbation`, :class:`Disturbance`,
+        :class:`Plant`, :class:`InitialOffset`.
     """
 
     name: str = Field(min_length=1)
@@ -412,6 +441,8 @@ class Scenario(_Model):
     controller: Controller = Controller()
     perturbation: Perturbation = Perturbation()
     disturbance: Disturbance = Disturbance()
+    plant: Plant = Plant()
+    initial_offset: InitialOffset = InitialOffset()
 
     @model_validator(mode="after")
     def _check_steps(self) -> Scenario:

@@ -16,7 +16,7 @@ from ahv.control.ahv_loops import CP, N_C, N_CP, C
 from ahv.control.smc import ALPHA_GAINS, GAIN_FIELDS, PITCH_GAINS, VELOCITY_GAINS
 from ahv.dynamics import DynamicModel
 from ahv.dynamics.actuators import ActuatorParams
-from ahv.dynamics.eom import N_STATES
+from ahv.dynamics.eom import DP, N_STATES, S
 from ahv.errors import DIVERGED, NONFINITE, OK, STATUS_NAMES, ConfigError
 from ahv.sim.closed_loop import CHANNEL_UNITS, CHANNELS, N_CHANNELS, N_Z, run_kernel
 from ahv.units import DEG
@@ -104,6 +104,11 @@ def simulate(scenario, *, force_model=None, table=None, progress: bool = False):
     tab = table if scenario.force_source == "table" else None
     p = scenario.perturbation
     plant = DynamicModel(scenario.model, fm, table=tab, perturbation=(p.thrust, p.drag, p.moment))
+    pl = scenario.plant
+    if pl.active:  # off-nominal plant; the controller's design model stays nominal
+        plant.dp[DP.M] *= pl.mass_factor
+        plant.dp[DP.IY] *= pl.inertia_factor
+        plant.dp[DP.K_RHO] = pl.density_factor
     # the controller's rigid design model (eta = 0): through the table's eta = 0 slice, 4x fewer corners
     design = DynamicModel("rigid", fm, table=tab.rigid_slice() if tab is not None else None)
     op = trim(DynamicModel(scenario.model, fm, table=tab), scenario.flight.mach, scenario.flight.altitude_m)
@@ -111,6 +116,12 @@ def simulate(scenario, *, force_model=None, table=None, progress: bool = False):
     z0 = np.zeros(N_Z)
     z0[:N_STATES] = op.x
     z0[N_STATES], z0[N_STATES + 2] = op.u
+    off = scenario.initial_offset
+    z0[S.V] += off.V_m_s
+    z0[S.ALPHA] += off.alpha_deg * DEG
+    z0[S.THETA] += off.alpha_deg * DEG  # keep gamma = 0: the offset is a pitch attitude error
+    z0[S.Q] += off.q_deg_s * DEG
+    z0[S.H] += off.h_m
     c0 = np.zeros(N_C)
     c0[C.L2_HAT] = scenario.controller.l2_hat_alpha0
     c0[C.D_HAT_Q] = scenario.controller.d_hat_q0
@@ -119,13 +130,15 @@ def simulate(scenario, *, force_model=None, table=None, progress: bool = False):
     n_steps = round(scenario.duration_s / dt)
     save_every = max(1, round(1.0 / (dt * scenario.save_rate_hz)))
     d = scenario.disturbance
-    dist = np.array([float(d.enabled), d.alpha_amplitude_deg_s * DEG, d.alpha_omega_rad_s,
-                     d.q_amplitude_deg_s2 * DEG, d.q_omega_rad_s])  # fmt: skip
+    dist = np.array([
+        float(d.enabled), d.alpha_amplitude_deg_s * DEG, d.alpha_omega_rad_s,
+        d.q_amplitude_deg_s2 * DEG, d.q_omega_rad_s, d.alpha_phase_rad, d.q_phase_rad,
+    ])  # fmt: skip
     out = np.full((n_steps // save_every + 1, N_CHANNELS), np.nan)
     rows, status, step = run_kernel(
         int(plant.model), z0, c0, n_steps, dt, save_every,
-        float(op.x[0]), _profile(scenario.commands.velocity, 1.0),
-        float(op.x[1]), _profile(scenario.commands.alpha, DEG),
+        float(op.x[S.V]), _profile(scenario.commands.velocity, 1.0),
+        float(op.x[S.ALPHA]), _profile(scenario.commands.alpha, DEG),
         scenario.commands.prefilter_time_constant_s,
         cp, fm.params, plant.dp, design.dp, act.to_array(), dist, *plant.tab, out,
     )  # fmt: skip
