@@ -376,3 +376,8 @@ def simulate(
     if result.status != "ok":
         typer.echo(f"ahv: simulate: {result.status}: {result.message}", err=True)
         raise typer.Exit(1)
+
+
+# Sub-commands that live with their layers; imported last so that they can use `command` and `emit`.
+import ahv.campaign.cli  # noqa: E402, F401
+import ahv.report.cli  # noqa: E402, F401

@@ -1,0 +1,1 @@
+"""Monte Carlo robustness campaigns (serial, process pool, Dask)."""

@@ -1,0 +1,1 @@
+"""Reports: the paper-reproduction report (``ahv reproduce``), HTML and figures."""

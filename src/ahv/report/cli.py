@@ -1,0 +1,1 @@
+"""``ahv reproduce`` (registered on the ``ahv`` app when :mod:`ahv.cli` is imported)."""
