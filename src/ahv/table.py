@@ -1255,13 +1255,17 @@ def cached_table(
     grid = _resolve_grid(grid)
     key = table_cache_key(model, grid)
     path = _cache_dir(cache_dir) / f"force_table_{key[:32]}.nc"
+    fast = path.with_suffix(".npy")
     if path.exists():
         try:
-            table = load_table(path)
-            if table.attrs.get("cache_key") != key:
-                raise ConfigError(f"cache_key attribute {table.attrs.get('cache_key')!r} != {key!r}")
+            table = _load_fast(fast, path, grid, key) if fast.exists() else None
+            if table is None:
+                table = load_table(path)
+                if table.attrs.get("cache_key") != key:
+                    raise ConfigError(f"cache_key attribute {table.attrs.get('cache_key')!r} != {key!r}")
+                _save_fast(table, fast)
             return table
-        except (ConfigError, OSError) as exc:
+        except (ConfigError, OSError, ValueError) as exc:
             warnings.warn(
                 f"cached force table {str(path)!r} is unusable and will be rebuilt: {exc}",
                 TableCacheWarning,
@@ -1270,4 +1274,36 @@ def cached_table(
     table = build_table(model, grid, progress=progress)
     table.attrs["cache_key"] = key
     table.save(path)
+    _save_fast(table, fast)
     return table
+
+
+def _save_fast(table: ForceTable, fast: Path) -> None:
+    """Raw copy of a cached table's data and status beside its netCDF file (memory-mapped on load).
+
+    The netCDF file stays the exchange format; reading and decompressing its ~200 MB takes ~2 s, which
+    would dominate the start of every simulation, while the raw copy maps in milliseconds.
+    """
+    for target, array in ((fast, table.data), (fast.with_suffix(".status.npy"), table.status)):
+        tmp = target.with_name(target.name + ".tmp")
+        with open(tmp, "wb") as fh:
+            np.save(fh, array)
+        os.replace(tmp, target)
+    meta = fast.with_suffix(".json")
+    tmp = meta.with_name(meta.name + ".tmp")
+    tmp.write_text(json.dumps(table.attrs))
+    os.replace(tmp, meta)
+
+
+def _load_fast(fast: Path, source: Path, grid: TableGrid, key: str) -> ForceTable | None:
+    """The table from its raw copy, or None when the copy is older than its netCDF file or mismatched."""
+    meta, status_file = fast.with_suffix(".json"), fast.with_suffix(".status.npy")
+    if not (meta.exists() and status_file.exists()) or fast.stat().st_mtime < source.stat().st_mtime:
+        return None
+    attrs = json.loads(meta.read_text())
+    data = np.load(fast, mmap_mode="r")
+    status = np.load(status_file)
+    shapes_ok = data.shape == (grid.n_nodes, _N_OUT) and status.shape == (grid.n_nodes,)
+    if attrs.get("cache_key") != key or not shapes_ok:
+        return None
+    return ForceTable(grid, data, status, attrs, path=source)

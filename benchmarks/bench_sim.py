@@ -1,0 +1,107 @@
+"""Closed-loop simulation speed: fig3 (100 s SCFDM at 1 kHz) in simulated seconds per wall second.
+
+Measured in one run: our compiled kernel with tabulated and with direct forces (warm, best of 3), and the
+same closed loop (plant + actuators + controller, the controller held over each 1 ms sample exactly as in
+the kernel) stepped by scipy's ``solve_ivp`` (RK45) between samples over the first 2 s, extrapolated.
+Also the warm start of ``ahv simulate fig3`` as a subprocess minus the kernel's own run time. Prints one
+JSON line. Targets (issue): table >= 500x real time, direct >= 100x, CLI overhead <= 2 s.
+
+    .venv/bin/python benchmarks/bench_sim.py
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from ahv.control.ahv_loops import N_C, C, controller_kernel
+from ahv.dynamics import DynamicModel
+from ahv.dynamics.actuators import ActuatorParams
+from ahv.forces.model import ForceModel
+from ahv.sim.closed_loop import N_Z, _derivative
+from ahv.sim.scenario import load_scenario
+from ahv.sim.simulate import controller_parameters, simulate
+from ahv.table import cached_table
+from ahv.units import DEG
+
+
+def kernel_rate(scenario, table, repeat: int = 3) -> tuple[float, float]:
+    simulate(scenario, table=table)  # warm (compilation, trim)
+    best = float("inf")
+    for _ in range(repeat):
+        r = simulate(scenario, table=table)
+        best = min(best, r.info["wall_time_s"])
+    return scenario.duration_s / best, best
+
+
+def solve_ivp_rate(scenario, segment_s: float = 2.0) -> float:
+    """The fig3 loop with solve_ivp (RK45, rtol 1e-8) between 1 ms controller samples."""
+    r0 = simulate(scenario.model_copy(update={"duration_s": 0.01}))
+    fm = ForceModel()
+    plant = DynamicModel(scenario.model, fm)
+    design = DynamicModel("rigid", fm)
+    ap = ActuatorParams().to_array()
+    cp = controller_parameters(scenario.controller)
+    trim = r0.info["trim"]
+    z = np.zeros(N_Z)
+    for i, name in enumerate(("V", "alpha", "q", "h", "theta", "eta_f", "eta_f_dot", "eta_a", "eta_a_dot")):
+        z[i] = r0[name][0]
+    z[9], z[11] = trim["delta_e_deg"] * DEG, trim["phi"]
+    c = np.zeros(N_C)
+    cdot, cmd, diag = np.zeros(N_C), np.zeros(2), np.zeros(8)
+    dist = np.zeros(7)
+    v_c, a_c = trim["velocity_m_s"] + 50.0, (trim["alpha_deg"] + 1.0) * DEG
+    dt = scenario.dt_s
+    t0 = time.perf_counter()
+    for k in range(int(segment_s / dt)):
+        controller_kernel(z[:9], z[9:], c, v_c, 0.0, a_c, 0.0, k == 0, cp, fm.params, design.dp, *design.tab,
+                          cdot, cmd, diag)  # fmt: skip
+        c += dt * cdot
+        held = cmd.copy()
+
+        def f(t, y, held=held):
+            dy = np.empty(N_Z)
+            _derivative(2, y, held, t, fm.params, plant.dp, ap, dist, *plant.tab, dy)
+            return dy
+
+        z = solve_ivp(f, (k * dt, (k + 1) * dt), z, method="RK45", rtol=1e-8, atol=1e-10).y[:, -1]
+    assert np.isfinite(z).all() and c[C.Q_CMD] == c[C.Q_CMD]
+    return segment_s / (time.perf_counter() - t0)
+
+
+def cli_overhead(kernel_s: float) -> float:
+    with tempfile.TemporaryDirectory() as out:
+        cmd = [sys.executable, "-m", "ahv", "simulate", "fig3", "--out", out, "--no-plot", "--json"]
+        subprocess.run(cmd, capture_output=True, check=False)  # warm the numba cache and the table cache
+        t0 = time.perf_counter()
+        subprocess.run(cmd, capture_output=True, check=False)
+        return time.perf_counter() - t0 - kernel_s
+
+
+def main() -> dict:
+    fig3 = load_scenario("fig3")
+    table = cached_table(ForceModel(), progress=False)
+    table_rate, table_wall = kernel_rate(fig3, table)
+    direct = fig3.model_copy(update={"force_source": "direct"})
+    direct_rate, _ = kernel_rate(direct, None)
+    ivp_rate = solve_ivp_rate(direct)
+    result = {
+        "table_x_real_time": round(table_rate, 1),
+        "direct_x_real_time": round(direct_rate, 1),
+        "solve_ivp_x_real_time": round(ivp_rate, 3),
+        "ratio_direct_kernel_over_solve_ivp": round(direct_rate / ivp_rate, 1),
+        "cli_warm_overhead_s": round(cli_overhead(table_wall), 2),
+        "targets": {"table_x_real_time": 500, "direct_x_real_time": 100, "cli_warm_overhead_s": 2.0},
+    }
+    print(json.dumps(result))
+    return result
+
+
+if __name__ == "__main__":
+    main()
