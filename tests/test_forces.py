@@ -24,9 +24,10 @@ RIGID_TRIM = (26_000.0, V8, 3.695 * D2R, 0.0, 0.0, 10.087 * D2R, 0.264)  # paper
 
 @pytest.fixture(scope="module")
 def notes_model():
-    # MODEL_NOTES §12 combustor/nozzle vectors use c_p = 1004.5 J/(kg K).
+    # MODEL_NOTES §12 combustor/nozzle vectors: c_p = 1004.5 J/(kg K), eta_c = 1, inviscid.
     v = Vehicle()
-    return ForceModel(dataclasses.replace(v, engine=dataclasses.replace(v.engine, cp=1004.5)))
+    engine = dataclasses.replace(v.engine, cp=1004.5, eta_c=1.0)
+    return ForceModel(dataclasses.replace(v, engine=engine), ForceOptions(viscous=False))
 
 
 @pytest.fixture(scope="module")
@@ -148,8 +149,9 @@ def test_flexible_forebody_deflection_turns_the_bow_shock(model):
 
 
 def test_viscous_option_adds_drag_only(model):
-    visc = ForceModel(options=ForceOptions(viscous=True))
-    a, b = model.evaluate(*RIGID_TRIM), visc.evaluate(*RIGID_TRIM, diagnostics=True)
+    inviscid = ForceModel(options=ForceOptions(viscous=False))
+    assert model.options.viscous  # the default (calibration, docs/dynamics.md)
+    a, b = inviscid.evaluate(*RIGID_TRIM), model.evaluate(*RIGID_TRIM, diagnostics=True)
     assert b.drag > a.drag
     assert b.thrust == a.thrust
     assert b.drag - a.drag == pytest.approx(b.diagnostics["VISCOUS_DRAG"], rel=0.05)
@@ -163,8 +165,9 @@ def test_kernel_and_wrapper_agree_exactly(model):
 
 
 def test_choking_phi_raises_with_the_limit(model):
-    with pytest.raises(ThermalChokingError, match=r"phi=0.9 exceeds the thermal-choking limit phi_max=0.76"):
-        model.evaluate(*RIGID_TRIM[:6], 0.9)
+    # Phi_max = 0.768 at eta_c = 1 (MODEL_NOTES §3.2) scales as 1/eta_c: 0.94 at the default eta_c = 0.82
+    with pytest.raises(ThermalChokingError, match=r"phi=1 exceeds the thermal-choking limit phi_max=0.94"):
+        model.evaluate(*RIGID_TRIM[:6], 1.0)
 
 
 def test_detached_shock_raises(model):

@@ -370,8 +370,8 @@ def test_cache_reuses_and_keys(tmp_path, monkeypatch, counting_build):
     assert second.attrs["cache_key"] == table_cache_key(MODEL, "coarse")
 
     heavier = Vehicle(mass=dataclasses.replace(Vehicle().mass, m=15_000.0))
-    viscous = ForceModel(options=ForceOptions(viscous=True))
-    keys = {table_cache_key(m, "coarse") for m in (MODEL, ForceModel(heavier), viscous)}
+    inviscid = ForceModel(options=ForceOptions(viscous=False))
+    keys = {table_cache_key(m, "coarse") for m in (MODEL, ForceModel(heavier), inviscid)}
     assert len(keys) == 3
     assert table_cache_key(MODEL, "coarse") != table_cache_key(MODEL, "default")
     other = cached_table(ForceModel(heavier), "coarse", progress=False)

@@ -89,7 +89,7 @@ def test_phi_bound_that_cannot_hold_level_flight_raises():
 
 
 def test_thermal_choking_bounds_the_trim_at_mach_5_and_35_km():
-    with pytest.raises(TrimError, match=r"pressed against phi <= 0\.2"):
+    with pytest.raises(TrimError, match=r"pressed against phi <= 0\.3"):
         trim(DynamicModel("rigid"), 5.0, 35_000.0)
 
 

@@ -37,7 +37,8 @@ def test_defaults_are_paper_appendix():
     assert (m.m, m.Iy, m.mhat_f, m.mhat_a) == (14364.0, 2.2241e6, 385.57, 575.99)
     assert (s.EI, s.zeta) == (6.323e8, 0.02)
     # MODEL_NOTES §3.2 choices
-    assert (V.engine.f_st, V.engine.H_f, V.engine.eta_c) == (0.0292, 1.2e8, 1.0)
+    # eta_c is not in the appendix: 0.82 is the documented calibration choice (vehicle.Engine.eta_c)
+    assert (V.engine.f_st, V.engine.H_f, V.engine.eta_c) == (0.0292, 1.2e8, 0.82)
     assert V.engine.cp == pytest.approx(1004.7, abs=0.05)  # MODEL_NOTES §0: gamma R/(gamma-1) = 1004.7
 
 
@@ -137,7 +138,7 @@ def test_to_dict_uses_unit_suffixed_keys():
     assert list(d) == ["geometry", "mass", "structure", "engine"]
     assert d["geometry"]["tau1u_deg"] == 3.0 and d["geometry"]["L_m"] == 30.48
     assert d["mass"]["m_kg_per_m"] == 14364.0 and d["mass"]["Iy_kg_m2_per_m"] == 2.2241e6
-    assert d["structure"]["EI_N_m2_per_m"] == 6.323e8 and d["engine"]["eta_c_ratio"] == 1.0
+    assert d["structure"]["EI_N_m2_per_m"] == 6.323e8 and d["engine"]["eta_c_ratio"] == 0.82
     assert {k: list(v) for k, v in d.items()} == {k: list(v) for k, v in toml_keys().items()}
 
 

@@ -149,7 +149,9 @@ def forces(
         Path | None, typer.Option("--table", help="Force-table file (source=table).")
     ] = None,
     vehicle_file: Annotated[Path | None, typer.Option("--vehicle", help="Vehicle TOML file.")] = None,
-    viscous: Annotated[bool, typer.Option(help="Add Eckert skin friction (direct source).")] = False,
+    viscous: Annotated[
+        bool, typer.Option("--viscous/--inviscid", help="Eckert skin friction on (default) or off.")
+    ] = True,
     json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Forces, moment and generalised forces of the flexible AHV at one state (per unit span, SI)."""
@@ -180,7 +182,9 @@ def table_build(
     grid: Annotated[str, typer.Option(help="Grid: default or coarse.")] = "default",
     out: Annotated[Path | None, typer.Option(help="Write the table here (else: the user cache).")] = None,
     vehicle_file: Annotated[Path | None, typer.Option("--vehicle", help="Vehicle TOML file.")] = None,
-    viscous: Annotated[bool, typer.Option(help="Add Eckert skin friction.")] = False,
+    viscous: Annotated[
+        bool, typer.Option("--viscous/--inviscid", help="Eckert skin friction on (default) or off.")
+    ] = True,
 ) -> None:
     """Build the force table over GRID (parallel, with a progress bar)."""
     from ahv.table import build_table, cached_table
@@ -205,7 +209,7 @@ def table_info(
     """Axes, provenance and size of a force table."""
     from ahv.table import cached_table, load_table
 
-    table = load_table(file) if file else cached_table(_force_model(None, False))
+    table = load_table(file) if file else cached_table(_force_model(None, True))
     typer.echo(json.dumps(table.info(), default=str, indent=1))
 
 
@@ -236,7 +240,9 @@ def trim(
     ] = "rigid",
     source: Annotated[str, typer.Option(help="Force source: direct or table.")] = "direct",
     vehicle_file: Annotated[Path | None, typer.Option("--vehicle", help="Vehicle TOML file.")] = None,
-    viscous: Annotated[bool, typer.Option(help="Add Eckert skin friction.")] = False,
+    viscous: Annotated[
+        bool, typer.Option("--viscous/--inviscid", help="Eckert skin friction on (default) or off.")
+    ] = True,
     json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Steady level-flight trim (paper Table 1): alpha, delta_e, Phi (and eta_f, eta_a when flexible)."""
@@ -256,7 +262,7 @@ def _trimmed_linear_model(mach: float, altitude_m: float, model: str, source: st
 
     if model not in ("rigid", "weak", "strong"):
         raise InputError(f"--model={model!r} must be 'rigid', 'weak' or 'strong'")
-    dyn = _dynamic_model(model, source, None, False)
+    dyn = _dynamic_model(model, source, None, True)
     return linearize(dyn, trim_level(dyn, mach, altitude_m))
 
 

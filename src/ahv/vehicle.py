@@ -338,8 +338,10 @@ class Engine(_Part):
     """Stoichiometric fuel/air mass ratio f_st [-] (choice: H2-air 0.02924, BD family 0.0291-0.0292)."""
     H_f: float = _param(1.2e8, "H_f_J_per_kg", "J/kg", 0.0)
     """Fuel heating value H_f [J/kg] (choice: H2 lower heating value)."""
-    eta_c: float = _param(1.0, "eta_c_ratio", "", 0.0, 1.0, hi_closed=True)
-    """Combustion efficiency eta_c [-] (choice: not given by the paper; 1, MODEL_NOTES §3.2 / §13.6)."""
+    eta_c: float = _param(0.82, "eta_c_ratio", "", 0.0, 1.0, hi_closed=True)
+    """Combustion efficiency eta_c [-] (choice: not given by the paper, MODEL_NOTES §3.2 / §13.6; 0.82, a
+    typical scramjet value, calibrated with viscous friction on so that the rigid M 8 / 26 km trim needs
+    the paper's Phi: 0.266 vs 0.264, flexible 0.288 vs 0.2935, paper Table 1; docs/dynamics.md)."""
     cp: float = _param(CP_AIR, "cp_J_per_kg_K", "J/(kg K)", 0.0)
     """Specific heat of air at constant pressure c_p [J/(kg K)] (:data:`ahv.constants.CP_AIR`)."""
 

@@ -456,7 +456,10 @@ class ForceOptions:
     aftbody_model : str
         ``"chavez-schmidt"`` (default, Chavez & Schmidt 1994) or ``"linear"`` pressure decay (§2.5).
     viscous : bool
-        Add Eckert turbulent skin friction on the external panels (§2.6). Default False (BD 2007 inviscid).
+        Add Eckert turbulent skin friction on the external panels (§2.6). Default True: BD 2007 is
+        inviscid, but friction is real drag (~7 kN/m at trim) and with it (and eta_c = 0.82) the trims need
+        the paper's Phi (Table 1) and fig3's velocity settles in ~52 s (paper: 40-50 s); inviscid, Phi is
+        33 % low and the velocity settles in 23 s (docs/dynamics.md, calibration).
     wall_temperature : float
         Wall temperature for the Eckert reference temperature [K] (choice: 1000 K, MODEL_NOTES §2.6).
     elevator_local_slope : bool
@@ -468,7 +471,7 @@ class ForceOptions:
 
     inlet_turning: bool = True
     aftbody_model: str = "chavez-schmidt"
-    viscous: bool = False
+    viscous: bool = True
     wall_temperature: float = 1000.0
     elevator_local_slope: bool = True
     piston_theory: bool = False
