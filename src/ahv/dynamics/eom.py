@@ -138,6 +138,12 @@ def _solve5(a, b):
 
 @numba.njit(cache=True)
 def rhs_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out):
+    """State derivative (see :func:`rhs_work_kernel`), allocating its own work space."""
+    return rhs_work_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out, np.empty((6, 5)))
+
+
+@numba.njit(cache=True)
+def rhs_work_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out, work):
     """State derivative of the rigid (0), weak (1) or strong (2) model; writes ``out``, returns a status.
 
     Parameters
@@ -156,6 +162,8 @@ def rhs_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out):
         Force-table axes and data (empty arrays with the direct force source).
     out : ndarray (9,)
         Receives dx/dt.
+    work : ndarray (6, 5)
+        Scratch space for the strong model's linear system (callers in a loop pass one, to avoid allocation).
 
     Notes
     -----
@@ -216,8 +224,9 @@ def rhs_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out):
     lf, la = dp[DP.LAMBDA_F], dp[DP.LAMBDA_A]
     pf, pa = dp[DP.PSI_F], dp[DP.PSI_A]
     lam = la * eta_a + lf * eta_f
-    a = np.zeros((5, 5))
-    b = np.empty(5)
+    a = work[:5]
+    b = work[5]
+    a[:, :] = 0.0
     a[0, 0] = m
     a[0, 2] = lam
     a[1, 1] = m

@@ -24,7 +24,7 @@ import numpy as np
 
 from ahv.control.ahv_loops import CONTROLLER_DIAG, N_C, C, controller_kernel
 from ahv.dynamics.actuators import actuator_rhs_kernel
-from ahv.dynamics.eom import N_STATES, S, forces_at, rhs_kernel
+from ahv.dynamics.eom import N_STATES, S, forces_at, rhs_work_kernel
 from ahv.errors import DIVERGED, NONFINITE, OK
 
 CHANNELS = (
@@ -72,12 +72,17 @@ def command_at(t, base, profile):
 
 
 @numba.njit(cache=True)
-def _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, dz):
-    """dz/dt of plant + actuators for held actuator commands ``cmd``; returns the plant status."""
-    u = np.empty(2)
+def _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, dz, work=None):
+    """dz/dt of plant + actuators for held actuator commands ``cmd``; returns the plant status.
+
+    ``work`` (7, 5): scratch space (row 6 holds the plant input); allocated when not given.
+    """
+    if work is None:
+        work = np.empty((7, 5))
+    u = work[6, :2]
     u[0] = z[N_STATES]
     u[1] = z[N_STATES + 2]
-    st = rhs_kernel(model, z[:N_STATES], u, fp, dp, ts, tst, tn, td, dz[:N_STATES])
+    st = rhs_work_kernel(model, z[:N_STATES], u, fp, dp, ts, tst, tn, td, dz[:N_STATES], work[:6])
     if st != OK:
         return st
     if dist[0] > 0.5:  # paper Eq. (57)-(58): additive on alpha-dot [rad/s] and q-dot [rad/s^2]
@@ -88,28 +93,30 @@ def _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, dz):
 
 
 @numba.njit(cache=True)
-def rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, k1, k2, k3, k4, zt):
+def rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, k1, k2, k3, k4, zt, work=None):
     """One classical RK4 step of plant + actuators with the actuator commands ``cmd`` held; updates ``z``.
 
-    ``k1`` .. ``k4`` and ``zt`` are work arrays of length N_Z. Returns the first non-OK plant status (``z``
-    is then left unchanged).
+    ``k1`` .. ``k4`` and ``zt`` are work arrays of length N_Z, ``work`` a (7, 5) scratch array. Returns the
+    first non-OK plant status (``z`` is then left unchanged).
     """
-    st = _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, k1)
+    if work is None:
+        work = np.empty((7, 5))
+    st = _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, k1, work)
     if st != OK:
         return st
     for i in range(N_Z):
         zt[i] = z[i] + 0.5 * dt * k1[i]
-    st = _derivative(model, zt, cmd, t + 0.5 * dt, fp, dp, ap, dist, ts, tst, tn, td, k2)
+    st = _derivative(model, zt, cmd, t + 0.5 * dt, fp, dp, ap, dist, ts, tst, tn, td, k2, work)
     if st != OK:
         return st
     for i in range(N_Z):
         zt[i] = z[i] + 0.5 * dt * k2[i]
-    st = _derivative(model, zt, cmd, t + 0.5 * dt, fp, dp, ap, dist, ts, tst, tn, td, k3)
+    st = _derivative(model, zt, cmd, t + 0.5 * dt, fp, dp, ap, dist, ts, tst, tn, td, k3, work)
     if st != OK:
         return st
     for i in range(N_Z):
         zt[i] = z[i] + dt * k3[i]
-    st = _derivative(model, zt, cmd, t + dt, fp, dp, ap, dist, ts, tst, tn, td, k4)
+    st = _derivative(model, zt, cmd, t + dt, fp, dp, ap, dist, ts, tst, tn, td, k4, work)
     if st != OK:
         return st
     for i in range(N_Z):
@@ -168,6 +175,7 @@ def run_kernel(
     k3 = np.empty(N_Z)
     k4 = np.empty(N_Z)
     zt = np.empty(N_Z)
+    work = np.empty((7, 5))
     cdot = np.zeros(N_C)
     cmd = np.zeros(2)
     diag = np.zeros(_NDIAG)
@@ -223,7 +231,7 @@ def run_kernel(
             rows += 1
         if step == n_steps:
             break
-        st = rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, k1, k2, k3, k4, zt)
+        st = rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, k1, k2, k3, k4, zt, work)
         if st != OK:
             return rows, st, step
         # project the actuator positions onto their limits (RK4 can step a hair past a stop)
