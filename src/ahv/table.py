@@ -87,7 +87,6 @@ import hashlib
 import json
 import math
 import os
-import subprocess
 import tempfile
 import time
 import warnings
@@ -117,6 +116,7 @@ from ahv.errors import (
     raise_for_status,
 )
 from ahv.forces.model import OUTPUT_NAMES, ForceModel, Forces, forces_kernel
+from ahv.provenance import git_revision
 from ahv.units import DEG
 
 __all__ = [
@@ -945,27 +945,13 @@ def _policy_flag(policy: str) -> int:
 
 
 # --- build --------------------------------------------------------------------------------------------
-def _git_revision() -> str:
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            cwd=Path(__file__).parent,
-            capture_output=True,
-            text=True,
-            timeout=5,
-        )
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return out.stdout.strip() if out.returncode == 0 and out.stdout.strip() else "unknown"
-
-
 def _provenance(model: ForceModel, grid: TableGrid, source: str) -> dict[str, str]:
     vehicle = model.vehicle
     toml = vehicle.to_toml_string() if hasattr(vehicle, "to_toml_string") else ""
     return {
         "source": source,
         "ahv_version": __version__,
-        "git_revision": _git_revision(),
+        "git_revision": git_revision(),
         "vehicle_hash": vehicle.hash(),
         "vehicle_toml": toml,
         "force_options": json.dumps(model.options.to_dict(), sort_keys=True),

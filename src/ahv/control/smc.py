@@ -409,6 +409,20 @@ def ptsmc_control(
 GAIN_FIELDS = ("k1", "gamma1", "k2", "gamma2", "l1", "l2", "eta", "lam", "mu")
 """Field order of :meth:`SlidingGains.to_array`."""
 
+GAIN_RANGES: dict[str, tuple[float, bool, float, bool, str]] = {
+    "k1": (0.0, False, math.inf, False, "Eq. (7)"),
+    "gamma1": (1.0, True, math.inf, False, "Eq. (7)"),
+    "k2": (0.0, False, math.inf, False, "Eq. (7)"),
+    "gamma2": (0.0, False, 1.0, False, "Eq. (7)"),
+    "l1": (0.0, False, math.inf, False, "Eq. (16)"),
+    "l2": (0.0, True, math.inf, False, "Eq. (16)"),
+    "eta": (0.0, False, 1.0, False, "Eq. (16)"),
+    "lam": (0.0, True, math.inf, False, "Eq. (20)"),
+    "mu": (0.0, True, math.inf, False, "Eq. (23)"),
+}
+"""Valid range of each gain the theory requires: field -> (lower, lower inclusive, upper, upper inclusive,
+source equation)."""
+
 
 def _fmt(value: float) -> str:
     return f"{value:.10g}"
@@ -463,18 +477,7 @@ class SlidingGains:
     lam: float = 0.0
     mu: float = 0.0
 
-    # field -> (lower, lower inclusive, upper, upper inclusive, source)
-    _RANGES: ClassVar[dict[str, tuple[float, bool, float, bool, str]]] = {
-        "k1": (0.0, False, math.inf, False, "Eq. (7)"),
-        "gamma1": (1.0, True, math.inf, False, "Eq. (7)"),
-        "k2": (0.0, False, math.inf, False, "Eq. (7)"),
-        "gamma2": (0.0, False, 1.0, False, "Eq. (7)"),
-        "l1": (0.0, False, math.inf, False, "Eq. (16)"),
-        "l2": (0.0, True, math.inf, False, "Eq. (16)"),
-        "eta": (0.0, False, 1.0, False, "Eq. (16)"),
-        "lam": (0.0, True, math.inf, False, "Eq. (20)"),
-        "mu": (0.0, True, math.inf, False, "Eq. (23)"),
-    }
+    _RANGES: ClassVar[dict[str, tuple[float, bool, float, bool, str]]] = GAIN_RANGES
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

@@ -62,13 +62,11 @@ import dataclasses
 import io
 import json
 import os
-import subprocess
 import tempfile
 import tomllib
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
-from functools import lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -76,6 +74,9 @@ import numpy as np
 
 from ahv import __version__
 from ahv.errors import ConfigError
+from ahv.provenance import git_revision
+from ahv.sim.closed_loop import CHANNEL_UNITS as KERNEL_CHANNEL_UNITS
+from ahv.sim.closed_loop import CHANNELS
 
 if TYPE_CHECKING:  # pragma: no cover
     import xarray
@@ -84,29 +85,8 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = ["CHANNELS", "CHANNEL_UNITS", "FORMATS", "STATUSES", "SimResult", "provenance", "to_jsonable"]
 
-CHANNELS = (
-    "V", "alpha", "q", "h", "theta", "eta_f", "eta_f_dot", "eta_a", "eta_a_dot",
-    "delta_e", "delta_e_dot", "phi", "phi_dot",
-    "V_cmd", "alpha_cmd", "q_c", "q_cmd", "delta_e_cmd", "phi_cmd",
-    "sigma_V", "sigma_alpha", "sigma_q", "l2_hat_alpha", "d_hat_alpha", "d_hat_q",
-    "lift", "drag", "thrust", "moment",
-)  # fmt: skip
-"""Channel names the closed-loop kernel saves, in column order (see the module docstring)."""
-
-CHANNEL_UNITS: dict[str, str] = dict(
-    zip(
-        CHANNELS,
-        (
-            "m/s", "rad", "rad/s", "m", "rad", "-", "1/s", "-", "1/s",
-            "rad", "rad/s", "-", "1/s",
-            "m/s", "rad", "rad/s", "rad/s", "rad", "-",
-            "m/s", "rad", "rad/s", "-", "rad/s", "-",
-            "N/m", "N/m", "N/m", "N m/m",
-        ),
-        strict=True,
-    )
-)  # fmt: skip
-"""Default unit of each channel (SI, radians)."""
+CHANNEL_UNITS: dict[str, str] = dict(zip(CHANNELS, KERNEL_CHANNEL_UNITS, strict=True))
+"""Default unit of each channel (SI, radians); the names and their order are the kernel's."""
 
 STATUSES = ("ok", "diverged", "envelope", "error")
 """Valid :attr:`SimResult.status` values."""
@@ -115,21 +95,6 @@ FORMATS = {"csv": ".csv", "netcdf": ".nc", "mat": ".mat"}
 """Export format -> file suffix for :meth:`SimResult.save` (``"nc"`` is accepted for ``"netcdf"``)."""
 
 _FORMAT_ALIASES = {"nc": "netcdf", "netcdf4": "netcdf", "matlab": "mat"}
-
-
-@lru_cache(maxsize=1)
-def _git_revision() -> str:
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            cwd=Path(__file__).parent,
-            capture_output=True,
-            text=True,
-            timeout=5,
-        )
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return out.stdout.strip() if out.returncode == 0 and out.stdout.strip() else "unknown"
 
 
 def provenance(**extra: Any) -> dict[str, Any]:
@@ -143,7 +108,7 @@ def provenance(**extra: Any) -> dict[str, Any]:
     """
     return {
         "ahv_version": __version__,
-        "git_revision": _git_revision(),
+        "git_revision": git_revision(),
         "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
     } | extra
 

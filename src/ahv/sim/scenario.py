@@ -59,6 +59,7 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError
 
+from ahv.control.smc import GAIN_FIELDS, GAIN_RANGES
 from ahv.errors import ConfigError
 from ahv.units import DEG
 
@@ -84,20 +85,8 @@ __all__ = [
 LOOPS = ("alpha", "velocity", "pitch")
 """Controller loops whose gains a scenario may override (paper Tables 3-4)."""
 
-GAIN_NAMES = ("k1", "gamma1", "k2", "gamma2", "l1", "l2", "eta", "lam", "mu")
+GAIN_NAMES = GAIN_FIELDS
 """Gain keys of one loop, as in :data:`ahv.control.GAIN_FIELDS`."""
-
-GAIN_RANGES: dict[str, tuple[float, bool, float, bool, str]] = {
-    "k1": (0.0, False, math.inf, False, "Eq. (7)"),
-    "gamma1": (1.0, True, math.inf, False, "Eq. (7)"),
-    "k2": (0.0, False, math.inf, False, "Eq. (7)"),
-    "gamma2": (0.0, False, 1.0, False, "Eq. (7)"),
-    "l1": (0.0, False, math.inf, False, "Eq. (16)"),
-    "l2": (0.0, True, math.inf, False, "Eq. (16)"),
-    "eta": (0.0, False, 1.0, False, "Eq. (16)"),
-    "lam": (0.0, True, math.inf, False, "Eq. (20)"),
-    "mu": (0.0, True, math.inf, False, "Eq. (23)"),
-}
 """gain -> (lower, lower inclusive, upper, upper inclusive, paper equation): the ranges the theory requires
 (the same as :class:`ahv.control.SlidingGains`)."""
 
