@@ -23,8 +23,8 @@ VENV = ROOT / ".venv"
 BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
 PY = BIN / ("python.exe" if os.name == "nt" else "python")
 
-# The main job until `ahv reproduce` lands: the free stream at the paper's Mach 8 / 26 km condition.
-MAIN_JOB = ["atmosphere", "--altitude-m", "26000", "--mach", "8"]
+# The main job: regenerate the paper's tables and figures into ./reproduction (report.html, ...).
+MAIN_JOB = ["reproduce"]
 
 
 def numba_cache_env() -> dict[str, str]:

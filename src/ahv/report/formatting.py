@@ -7,8 +7,8 @@ container ``parent`` as :func:`cell_text(parent, key) <cell_text>` and tags the 
 
 Rules (first match wins):
 
-1. ``None`` -> ``"n/a"`` (JSON has no NaN: undefined metrics are stored as ``null``); a bool -> ``yes``/``no``;
-   a string -> itself.
+1. ``None`` -> ``"n/a"`` (JSON has no NaN: undefined metrics are stored as ``null``); a bool ->
+   ``yes``/``no``; a string -> itself.
 2. The container is a *row* with a ``formats`` mapping holding ``key`` -> that template, applied with
    :meth:`str.format` (e.g. ``"{:.3f}"``, ``"{:+.1f} %"``, ``"±{:g}"``).
 3. An int -> ``str(value)``.

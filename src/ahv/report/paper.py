@@ -29,7 +29,13 @@ PAPER_TABLE_1: tuple[dict, ...] = (
         "altitude_m": 24_000.0,
         "judged": False,
         "rigid": {"alpha_deg": 3.512, "delta_e_deg": 9.976, "phi": 0.211},
-        "flexible": {"alpha_deg": 2.820, "delta_e_deg": 10.8204, "phi": 0.233, "eta_f": 6.3035, "eta_a": 2.290},
+        "flexible": {
+            "alpha_deg": 2.820,
+            "delta_e_deg": 10.8204,
+            "phi": 0.233,
+            "eta_f": 6.3035,
+            "eta_a": 2.290,
+        },
     },
     {
         "row": "row2",
@@ -38,7 +44,13 @@ PAPER_TABLE_1: tuple[dict, ...] = (
         "altitude_m": 26_000.0,
         "judged": True,
         "rigid": {"alpha_deg": 3.695, "delta_e_deg": 10.087, "phi": 0.264},
-        "flexible": {"alpha_deg": 2.967, "delta_e_deg": 10.946, "phi": 0.2935, "eta_f": 6.3035, "eta_a": 2.290},
+        "flexible": {
+            "alpha_deg": 2.967,
+            "delta_e_deg": 10.946,
+            "phi": 0.2935,
+            "eta_f": 6.3035,
+            "eta_a": 2.290,
+        },
     },
     {
         "row": "row3",

@@ -1,0 +1,972 @@
+"""``ahv reproduce``: regenerate the paper's Tables 1-2 and Figs. 2-4 into a report directory.
+
+:func:`reproduce` runs a list of *tasks* (:data:`TASK_TITLES`) and writes into the output directory
+
+========================  ====================================================================================
+``report.html``           self-contained report (figures embedded as base64 PNG, no network needed)
+``summary.json``          every number the report shows: paper value, ours, deviation, tolerance, mark
+``figures/*.png``         Fig. 3 and Fig. 4 in the paper's eight-panel layout, the Fig. 2 comparison
+``timeseries/*.nc|.csv``  the time histories of every scenario (netCDF4 and CSV, ``SimResult``)
+========================  ====================================================================================
+
+Robustness: the directory (and its parents) is created; one that cannot be written raises
+:class:`~ahv.errors.InputError` before any work. ``summary.json`` is rewritten (atomically: temporary file +
+``os.replace``) after every task, so an interruption or a failing task leaves everything finished so far on
+disk with a summary that marks each task ``done``, ``failed``, ``interrupted``, ``skipped`` or ``not run``;
+the report is written in every case (``KeyboardInterrupt`` is re-raised after that). Ctrl-C stops the run at
+the next safe point (between tasks, or between a task's simulation, files and figure: a few seconds at
+most; a first build of the force table runs to its end), never inside a C library; a second Ctrl-C stops
+at once.
+
+``quick=True`` (``ahv reproduce --quick``) changes only the simulations: the direct force kernel instead of
+the 7-D table (no table to build or load) and :data:`QUICK_DURATION_S` s instead of 100 s; the judging
+criteria are the same. Tables 1-2 always use the direct (first-principles) forces.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import platform
+import signal
+import subprocess
+import tempfile
+import threading
+import time
+import traceback
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any, Protocol
+
+from ahv.errors import InputError
+from ahv.report.paper import (
+    DUPLICATED_ROW_MARK,
+    PAPER_TABLE_1,
+    PAPER_TABLE_2,
+    TABLE1_QUANTITIES,
+    TABLE2_TOLERANCE_PERCENT,
+)
+
+__all__ = [
+    "QUICK_DURATION_S",
+    "SCENARIOS",
+    "TASK_TITLES",
+    "Reporter",
+    "count_marks",
+    "prepare_output_dir",
+    "reproduce",
+    "task_names",
+    "write_json_atomic",
+]
+
+QUICK_DURATION_S = 60.0
+"""Simulated time [s] of every scenario in ``--quick`` mode (the full run uses the scenarios' 100 s)."""
+QUICK_FORCE_SOURCE = "direct"
+"""Force source of the simulations in ``--quick`` mode (no force table needed)."""
+SCENARIOS = ("fig3", "fig4", "fig2a", "fig2b", "fig2c")
+"""Built-in scenarios the report runs."""
+SUMMARY_SCHEMA = "1"
+
+TASK_TITLES = {
+    "table1": "Table 1: trims (rigid, flexible) at M 8 / 26 km and M 6.5 / 24 km",
+    "table2": "Table 2: modes of the rigid, weak and strong models at M 8 / 26 km",
+    "force_table": "7-D force table (load, or build once and cache)",
+    "fig3": "Fig. 3: nominal SCFDM run",
+    "fig4": "Fig. 4: perturbed and disturbed SCFDM run",
+    "fig2a": "Fig. 2 (a): parameter-adaptive alpha law",
+    "fig2b": "Fig. 2 (b): uncertainty estimation, large learning gain",
+    "fig2c": "Fig. 2 (c): uncertainty estimation, small learning gain",
+    "fig2": "Fig. 2: comparison of the alpha-loop laws",
+}
+"""Task name -> title, in run order."""
+_NEEDS = {"fig2": ("fig2a", "fig2b", "fig2c")}
+_MODEL_NAMES = {"rigid": "rigid", "weak": "WCFDM (weak)", "strong": "SCFDM (strong)"}
+_FIG_FILES = {"fig3": "figures/fig3.png", "fig4": "figures/fig4.png", "fig2": "figures/fig2.png"}
+
+
+class Reporter(Protocol):
+    """Receives progress events (the CLI shows them with ``rich`` on stderr)."""
+
+    def begin(self, tasks: Sequence[tuple[str, str]]) -> None:
+        """The tasks ``(name, title)`` about to run."""
+
+    def start(self, name: str) -> None:
+        """Task ``name`` starts."""
+
+    def finish(self, name: str, status: str, seconds: float, note: str = "") -> None:
+        """Task ``name`` ended with ``status`` after ``seconds``."""
+
+    def end(self) -> None:
+        """All tasks ended (also after an interruption)."""
+
+
+class _NullReporter:
+    def begin(self, tasks: Sequence[tuple[str, str]]) -> None:
+        pass
+
+    def start(self, name: str) -> None:
+        pass
+
+    def finish(self, name: str, status: str, seconds: float, note: str = "") -> None:
+        pass
+
+    def end(self) -> None:
+        pass
+
+
+# --- files --------------------------------------------------------------------------------------------------
+def _atomic(path: Path, write: Callable[[str], None]) -> Path:
+    """Call ``write(tmp)`` on a temporary file beside ``path``, then move it over ``path``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        write(tmp)
+        mask = os.umask(0o022)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def write_json_atomic(path: str | os.PathLike[str], data: Any) -> Path:
+    """Write ``data`` as indented JSON (NaN -> null) to ``path`` via a temporary file and ``os.replace``.
+
+    Parameters
+    ----------
+    path : path-like
+        Target file.
+    data : Any
+        JSON-able data (numpy scalars and non-finite floats are converted).
+
+    Returns
+    -------
+    Path
+    """
+    from ahv.sim.results import to_jsonable
+
+    text = json.dumps(to_jsonable(data), indent=1, allow_nan=False, ensure_ascii=False) + "\n"
+
+    def write(tmp: str) -> None:
+        Path(tmp).write_text(text, encoding="utf-8")
+
+    return _atomic(Path(path), write)
+
+
+def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` via a temporary file and ``os.replace``."""
+
+    def write(tmp: str) -> None:
+        Path(tmp).write_text(text, encoding="utf-8")
+
+    return _atomic(Path(path), write)
+
+
+def prepare_output_dir(out: str | os.PathLike[str]) -> Path:
+    """Create ``out`` (with parents) and check that files can be written in it.
+
+    Parameters
+    ----------
+    out : path-like
+        Output directory.
+
+    Returns
+    -------
+    Path
+        The directory, absolute.
+
+    Raises
+    ------
+    InputError
+        The directory cannot be created or written (e.g. a path under a regular file, a read-only
+        directory); the one-line message names the directory and the reason.
+    """
+    path = Path(out).expanduser().absolute()
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        for sub in ("figures", "timeseries"):
+            (path / sub).mkdir(exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".ahv-write-test.", dir=path)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+        raise InputError(f"cannot write the output directory {str(path)!r}: {reason}") from None
+    return path
+
+
+# --- marks --------------------------------------------------------------------------------------------------
+def _rows_of(summary: dict) -> Iterable[tuple[str, dict]]:
+    t1, t2 = summary.get("table1") or {}, summary.get("table2") or {}
+    for r in t1.get("rows", []):
+        yield "table1", r
+    for r in t2.get("rows", []):
+        yield "table2", r
+    for r in t2.get("statements", []):
+        yield "table2", r
+    for fig in (summary.get("figures") or {}).values():
+        for r in fig.get("checks", []):
+            yield "figures", r
+
+
+def count_marks(summary: dict) -> dict[str, dict[str, int]]:
+    """Pass / miss / not-judged counts per section (``table1``, ``table2``, ``figures``) and ``total``.
+
+    Parameters
+    ----------
+    summary : dict
+        A summary as :func:`reproduce` writes it.
+
+    Returns
+    -------
+    dict
+        ``{section: {"pass": n, "miss": n, "not_judged": n}}``; ``info`` rows are not counted.
+    """
+    out = {s: {"pass": 0, "miss": 0, "not_judged": 0} for s in ("table1", "table2", "figures", "total")}
+    for section, r in _rows_of(summary):
+        mark = r.get("mark", "")
+        key = "pass" if mark == "pass" else "miss" if mark == "miss" else None
+        if key is None:
+            if mark == "info":
+                continue
+            key = "not_judged"
+        out[section][key] += 1
+        out["total"][key] += 1
+    return out
+
+
+# --- provenance ---------------------------------------------------------------------------------------------
+def _git_dirty() -> bool | None:
+    try:
+        out = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=Path(__file__).parent,
+            capture_output=True,
+            text=True,
+            timeout=5,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return bool(out.stdout.strip()) if out.returncode == 0 else None
+
+
+def _provenance(ctx: _Context, command: Sequence[str] | None) -> dict[str, Any]:
+    from ahv.sim.results import provenance
+
+    fm = ctx.force_model
+    prov = provenance()
+    prov |= {
+        "git_dirty": _git_dirty(),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "cpu_count": os.cpu_count() or 0,
+        "command": " ".join(command) if command else "",
+        "mode": "quick" if ctx.quick else "full",
+        "vehicle": "paper appendix (ahv default vehicle)",
+        "vehicle_hash": fm.vehicle.hash(),
+        "force_options": fm.options.to_dict(),
+        "dynamics_options": dataclasses.asdict(ctx.dynamics_options),
+        "tables_force_source": "direct (first-principles kernel)",
+        "simulation_force_source": ctx.sim_force_source_text(),
+        "quick_changes": (
+            f"simulations on the direct force kernel, {QUICK_DURATION_S:g} s each instead of the scenarios' "
+            "100 s on the 7-D table; the criteria are unchanged"
+            if ctx.quick
+            else "none (full run)"
+        ),
+    }
+    return prov
+
+
+# --- interrupts ---------------------------------------------------------------------------------------------
+class _InterruptGuard:
+    """Ctrl-C as a request: the first SIGINT sets a flag, checked at safe points (:meth:`check`).
+
+    A ``KeyboardInterrupt`` raised asynchronously inside a C library (HDF5 while writing netCDF, LLVM while
+    numba loads a cached kernel, a finaliser) can corrupt its state, so that the process later crashes
+    instead of writing its summary. The guard raises ``KeyboardInterrupt`` only from :meth:`check`, between
+    the steps of a task (after a simulation, after its files, after its figure) and between tasks. A
+    second Ctrl-C raises at once (the previous behaviour). Installed only in the main thread and only when
+    SIGINT has Python's default handler (an ignored SIGINT stays ignored).
+    """
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous: Any = None
+        self._installed = False
+
+    def __enter__(self) -> _InterruptGuard:
+        if threading.current_thread() is threading.main_thread():
+            if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+                self._previous = signal.signal(signal.SIGINT, self._handler)
+                self._installed = True
+        return self
+
+    def _handler(self, signum: int, frame: Any) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def check(self) -> None:
+        """Raise ``KeyboardInterrupt`` if Ctrl-C was pressed since the run started."""
+        if self.requested:
+            raise KeyboardInterrupt
+
+    def __exit__(self, *exc: Any) -> None:
+        if self._installed:
+            signal.signal(signal.SIGINT, self._previous)
+            self._installed = False
+
+
+# --- context ------------------------------------------------------------------------------------------------
+@dataclass
+class _Context:
+    out: Path
+    quick: bool
+    force_source: str | None
+    summary: dict
+    force_model: Any = None
+    dynamics_options: Any = None
+    scenarios: dict = field(default_factory=dict)
+    results: dict = field(default_factory=dict)
+    table: Any = None
+    interrupts: _InterruptGuard = field(default_factory=_InterruptGuard)
+
+    def checkpoint(self) -> None:
+        """A safe point to stop at after Ctrl-C (see :class:`_InterruptGuard`)."""
+        self.interrupts.check()
+
+    def scenario(self, name: str):
+        from ahv.sim.scenario import load_scenario
+
+        if name not in self.scenarios:
+            s = load_scenario(name)
+            update: dict[str, Any] = {}
+            if self.quick:
+                update |= {"duration_s": QUICK_DURATION_S, "force_source": QUICK_FORCE_SOURCE}
+            if self.force_source is not None:
+                update["force_source"] = self.force_source
+            self.scenarios[name] = s.model_copy(update=update) if update else s
+        return self.scenarios[name]
+
+    def needs_table(self) -> bool:
+        return any(self.scenario(n).force_source == "table" for n in SCENARIOS)
+
+    def sim_force_source_text(self) -> str:
+        sources = sorted({self.scenario(n).force_source for n in SCENARIOS})
+        return ", ".join(sources)
+
+    def add_file(self, path: Path) -> str:
+        rel = path.relative_to(self.out).as_posix()
+        files = self.summary["files"]
+        if rel not in files:
+            files.append(rel)
+        return rel
+
+
+# --- tasks --------------------------------------------------------------------------------------------------
+def _table1_row(
+    prow: dict, model: str, quantity: str, paper: float, ours: float | None, error: str
+) -> dict[str, Any]:
+    spec = TABLE1_QUANTITIES[quantity]
+    relative = spec["relative"]
+    if ours is None:
+        dev = None
+    elif relative:
+        dev = 100.0 * (ours - paper) / abs(paper)
+    else:
+        dev = ours - paper
+    tol = spec["tolerance"] if prow["judged"] else None
+    if not prow["judged"]:
+        mark = DUPLICATED_ROW_MARK
+    elif dev is None:
+        mark = "miss"
+    else:
+        mark = "pass" if abs(dev) <= tol else "miss"
+    digits = spec["digits"]
+    if relative:
+        dev_fmt = "{:+.1f} %"
+    else:
+        dev_fmt = "{:+.4f}" if quantity == "phi" else "{:+.3f}"
+    return {
+        "id": f"{prow['row']}.{model}.{quantity}",
+        "condition": prow["label"],
+        "model": model,
+        "quantity": spec["label"],
+        "paper": paper,
+        "ours": ours,
+        "deviation": dev,
+        "tolerance": tol,
+        "mark": mark,
+        "note": error,
+        "formats": {
+            "paper": "{:g}",  # as published
+            "ours": digits,
+            "deviation": dev_fmt,
+            "tolerance": "±{:g} %" if relative else "±{:g}",
+        },
+    }
+
+
+def _task_table1(ctx: _Context) -> None:
+    from ahv.analysis.trim import trim
+    from ahv.dynamics import DynamicModel
+    from ahv.errors import AhvError
+
+    models = {
+        "rigid": DynamicModel("rigid", ctx.force_model, ctx.dynamics_options),
+        "flexible": DynamicModel("weak", ctx.force_model, ctx.dynamics_options),
+    }
+    trims: dict[tuple, Any] = {}
+    trim_rows = []
+    for prow in PAPER_TABLE_1:
+        cond = (prow["mach"], prow["altitude_m"])
+        for model, dyn in models.items():
+            if (cond, model) in trims:
+                continue
+            ctx.checkpoint()
+            try:
+                op = trim(dyn, *cond)
+                trims[(cond, model)] = (op, "")
+                trim_rows.append(
+                    {
+                        "id": f"M{cond[0]:g}_H{cond[1] / 1000:g}km.{model}",
+                        "condition": f"Ma {cond[0]:g}, H {cond[1] / 1000:g} km",
+                        "model": model,
+                        "residual": op.residual,
+                        "converged": bool(op.converged),
+                        "formats": {"residual": "{:.1e}"},
+                    }
+                )
+            except AhvError as exc:
+                trims[(cond, model)] = (None, " ".join(str(exc).split()))
+                trim_rows.append(
+                    {
+                        "id": f"M{cond[0]:g}_H{cond[1] / 1000:g}km.{model}",
+                        "condition": f"Ma {cond[0]:g}, H {cond[1] / 1000:g} km",
+                        "model": model,
+                        "residual": None,
+                        "converged": False,
+                        "error": trims[(cond, model)][1],
+                    }
+                )
+    rows = []
+    for prow in PAPER_TABLE_1:
+        for model in ("rigid", "flexible"):
+            op, error = trims[((prow["mach"], prow["altitude_m"]), model)]
+            for quantity, paper in prow[model].items():
+                ours = None if op is None else float(getattr(op, quantity))
+                rows.append(_table1_row(prow, model, quantity, paper, ours, error))
+    ctx.summary["table1"] = {
+        "force_source": "direct",
+        "note": "the flexible trim is the weak model's; the strong model shares it "
+        "(paper remark under Table 1)",
+        "rows": rows,
+        "trims": trim_rows,
+    }
+
+
+def _match(paper_values: Sequence[complex], candidates: list) -> list:
+    """Greedy nearest match of each paper eigenvalue to one of ``candidates`` (same label), by |d lambda|."""
+    free = list(candidates)
+    out = []
+    for p in paper_values:
+        if not free:
+            out.append(None)
+            continue
+        p = complex(p)
+        best = min(free, key=lambda m: abs(m.eigenvalue - p) / max(abs(p), 1e-12))
+        free.remove(best)
+        out.append(best)
+    return out
+
+
+def _eig_row(
+    kind: str, label: str, index: int, part: str, paper: float, ours: float | None, note: str
+) -> dict[str, Any]:
+    tol = TABLE2_TOLERANCE_PERCENT[kind]
+    dev = None if ours is None else 100.0 * (ours - paper) / abs(paper)
+    mark = "miss" if dev is None or note else ("pass" if abs(dev) <= tol else "miss")
+    return {
+        "id": f"{kind}.{label.replace(' ', '_')}.{index}.{part}",
+        "model": _MODEL_NAMES[kind],
+        "mode": label,
+        "part": part,
+        "paper": paper,
+        "ours": ours,
+        "deviation": dev,
+        "tolerance": tol,
+        "mark": mark,
+        "note": note,
+        "formats": {"paper": "{:g}", "ours": "{:.4g}", "deviation": "{:+.1f} %", "tolerance": "±{:g} %"},
+    }
+
+
+def _task_table2(ctx: _Context) -> None:
+    from ahv.analysis.linearize import linearize
+    from ahv.analysis.modes import modes
+    from ahv.analysis.trim import trim
+    from ahv.dynamics import DynamicModel
+
+    rows: list[dict] = []
+    listing: dict[str, list] = {}
+    found_by_kind: dict[str, list] = {}
+    for kind in ("rigid", "weak", "strong"):
+        ctx.checkpoint()
+        dyn = DynamicModel(kind, ctx.force_model, ctx.dynamics_options)
+        lin = linearize(dyn, trim(dyn, 8.0, 26_000.0))
+        found = modes(lin)
+        found_by_kind[kind] = found
+        listing[kind] = [
+            {
+                "label": m.label,
+                "real": m.real,
+                "imag": m.imag,
+                "wn_rad_s": m.wn_rad_s,
+                "zeta": m.zeta,
+                "dominant_state": m.dominant_state,
+                "formats": {"real": "{:.4g}", "imag": "{:.4g}", "wn_rad_s": "{:.4g}", "zeta": "{:.4g}"},
+            }
+            for m in found
+        ]
+        for label, values in PAPER_TABLE_2[kind].items():
+            matched = _match(values, [m for m in found if m.label == label])
+            for i, (p, m) in enumerate(zip(values, matched, strict=True)):
+                p = complex(p)
+                missing = "no mode with this label" if m is None else ""
+                if p.imag == 0.0:
+                    note = missing or ("ours is an oscillatory pair" if m.pair else "")
+                    rows.append(
+                        _eig_row(kind, label, i, "lambda", p.real, None if m is None else m.real, note)
+                    )
+                else:
+                    note = missing or ("" if m.pair else "ours is real")
+                    for part, pv, ov in (
+                        ("Re", p.real, None if m is None else m.real),
+                        ("Im", p.imag, None if m is None else m.imag),
+                    ):
+                        rows.append(_eig_row(kind, label, i, part, pv, ov, note))
+    statements = _table2_statements(found_by_kind)
+    ctx.summary["table2"] = {
+        "force_source": "direct",
+        "comparison": "real and imaginary parts judged separately, relative to the paper's value",
+        "rows": rows,
+        "statements": statements,
+        "modes": listing,
+    }
+
+
+def _table2_statements(found: dict[str, list]) -> list[dict]:
+    """Section 2's statements on Table 2: the unstable short period, and its ~40 % growth in the SCFDM."""
+    from ahv.report.checks import row
+
+    def sp_roots(kind: str) -> list[float]:
+        return sorted(m.real for m in found[kind] if m.label == "short period" and not m.pair)
+
+    out = []
+    rigid = sp_roots("rigid")
+    ok = len(rigid) == 2 and rigid[0] < 0.0 < rigid[1]
+    out.append(
+        row(
+            "table2.rigid_short_period",
+            "rigid short period: real pair, one root unstable",
+            "-1.25 and +1.20",
+            "yes" if ok else "no",
+            "a real pair of opposite signs",
+            "pass" if ok else "miss",
+            fmt="{}",
+        )
+    )
+    strong = sp_roots("strong")
+    paper = 100.0 * (1.670 / 1.20 - 1.0)
+    if rigid and strong and rigid[-1] > 0.0 and strong[-1] > 0.0:
+        growth = 100.0 * (strong[-1] / rigid[-1] - 1.0)
+        ok = 30.0 <= growth <= 50.0
+    else:
+        growth, ok = None, False
+    out.append(
+        row(
+            "table2.short_period_growth",
+            "unstable short-period root, SCFDM vs rigid",
+            f"'increases almost 40 %' ({paper:.1f} % in Table 2)",
+            growth,
+            "+30 % to +50 %",
+            "pass" if ok else "miss",
+            fmt="{:+.1f} %",
+        )
+    )
+    return out
+
+
+def _task_force_table(ctx: _Context) -> None:
+    from ahv.table import cached_table
+
+    t0 = time.perf_counter()
+    ctx.table = cached_table(ctx.force_model, progress=False)
+    attrs = dict(getattr(ctx.table, "attrs", {}) or {})
+    ctx.summary["provenance"]["force_table"] = {
+        "grid": "default",
+        "cache_key": str(attrs.get("cache_key", "")),
+        "created_utc": str(attrs.get("created_utc", "")),
+        "load_or_build_seconds": time.perf_counter() - t0,
+    }
+
+
+def _envelope_note(result: Any, table: Any) -> str:
+    """Which table axis the last sample of a run that left the table's range presses against."""
+    if table is None or result.t.size == 0:
+        return ""
+    try:
+        from ahv.atmosphere import us1976
+        from ahv.units import DEG
+
+        axes = table.info()["axes"]
+        h = float(result["h"][-1])
+        state = {
+            "altitude_m": h,
+            "mach": float(result["V"][-1]) / us1976(h).speed_of_sound,
+            "alpha_deg": float(result["alpha"][-1]) / DEG,
+            "eta_f": float(result["eta_f"][-1]),
+            "eta_a": float(result["eta_a"][-1]),
+            "delta_e_deg": float(result["delta_e"][-1]) / DEG,
+            "phi": float(result["phi"][-1]),
+        }
+    except Exception:  # noqa: BLE001 - a diagnostic only
+        return ""
+    near = []
+    for name, value in state.items():
+        ax = axes.get(name)
+        if not ax:
+            continue
+        lo, hi, step = float(ax["start"]), float(ax["stop"]), float(ax["step"])
+        if value >= hi - 0.05 * step or value <= lo + 0.05 * step:
+            near.append(f"{name} = {value:.4g} at the table's edge [{lo:g}, {hi:g}]")
+    return "; ".join(near)
+
+
+def _scenario_entry(ctx: _Context, name: str, result: Any, files: dict, metrics: dict) -> dict[str, Any]:
+    from ahv.sim.metrics import METRIC_UNITS
+
+    s = result.scenario
+    shown = (
+        "V_rise_time_s",
+        "V_settling_time_1ms_s",
+        "V_overshoot_percent",
+        "final_V_error_m_s",
+        "alpha_rise_time_s",
+        "alpha_overshoot_deg",
+        "alpha_settling_time_s",
+        "final_alpha_error_deg",
+        "phi_saturation_time_s",
+        "delta_e_saturation_time_s",
+        "eta_f_peak",
+        "eta_a_peak",
+        "eta_f_oscillatory_energy",
+        "eta_a_oscillatory_energy",
+    )
+    metric_rows = []
+    for key in shown:
+        value = metrics.get(key)
+        value = float(value) if isinstance(value, float) and math.isfinite(value) else None
+        metric_rows.append(
+            {
+                "id": f"{name}.{key}",
+                "metric": key,
+                "unit": METRIC_UNITS.get(key, ""),
+                "value": value,
+                "formats": {"value": "{:.4g}"},
+            }
+        )
+    note = ""
+    if result.status == "envelope" and s.force_source == "table":
+        note = _envelope_note(result, ctx.table)
+    return {
+        "scenario": name,
+        "description": s.description,
+        "model": s.model,
+        "force_source": s.force_source,
+        "duration_s": s.duration_s,
+        "dt_s": s.dt_s,
+        "save_rate_hz": s.save_rate_hz,
+        "status": result.status,
+        "message": result.message,
+        "envelope_note": note,
+        "simulated_s": float(result.t[-1]) if result.t.size else 0.0,
+        "wall_time_s": float(result.info.get("wall_time_s", math.nan)),
+        "files": files,
+        "metrics": metric_rows,
+        "formats": {
+            "duration_s": "{:g} s",
+            "dt_s": "{:g} s",
+            "save_rate_hz": "{:g} Hz",
+            "simulated_s": "{:.2f} s",
+            "wall_time_s": "{:.2f} s",
+        },
+    }
+
+
+def _save_png(ctx: _Context, rel: str, plot: Callable[[Path], Any]) -> str:
+    path = ctx.out / rel
+
+    def write(tmp: str) -> None:
+        plot(Path(tmp))
+
+    _atomic(path, write)
+    return ctx.add_file(path)
+
+
+def _run_scenario(ctx: _Context, name: str) -> Any:
+    from ahv.sim.metrics import compute_metrics
+    from ahv.sim.simulate import simulate
+
+    s = ctx.scenario(name)
+    result = simulate(s, force_model=ctx.force_model, table=ctx.table if s.force_source == "table" else None)
+    ctx.checkpoint()
+    saved = result.save(ctx.out / "timeseries", ("netcdf", "csv"))
+    files = {fmt: ctx.add_file(p) for fmt, p in saved.items()}
+    ctx.checkpoint()
+    ctx.results[name] = result
+    ctx.summary["scenarios"][name] = _scenario_entry(ctx, name, result, files, compute_metrics(result))
+    return result
+
+
+def _figure_task(fig: str) -> Callable[[_Context], None]:
+    def run(ctx: _Context) -> None:
+        from ahv.report.checks import figure_checks
+        from ahv.sim.plots import plot_fig3, plot_fig4
+
+        result = _run_scenario(ctx, fig)
+        plot = plot_fig3 if fig == "fig3" else plot_fig4
+        png = _save_png(ctx, _FIG_FILES[fig], lambda p: plot(result, p))
+        ctx.checkpoint()
+        ref = None
+        if fig == "fig4" and "fig3" in ctx.summary["scenarios"]:
+            ref_rows = ctx.summary["scenarios"]["fig3"]["metrics"]
+            ref = next((r["value"] for r in ref_rows if r["metric"] == "V_settling_time_1ms_s"), None)
+            ref = math.nan if ref is None else ref
+        ctx.summary["figures"][fig] = {
+            "png": png,
+            "scenarios": [fig],
+            "checks": figure_checks(fig, result, ref),
+        }
+
+    return run
+
+
+def _scenario_task(name: str) -> Callable[[_Context], None]:
+    def run(ctx: _Context) -> None:
+        _run_scenario(ctx, name)
+
+    return run
+
+
+def _task_fig2(ctx: _Context) -> None:
+    from ahv.report.checks import fig2_checks
+    from ahv.sim.plots import plot_comparison
+
+    runs = {n: ctx.results[n] for n in ("fig2a", "fig2b", "fig2c")}
+    labels = {}
+    for n, r in runs.items():
+        c = r.scenario.controller
+        law = (
+            "parameter adaptive"
+            if c.alpha_law == "parameter_adaptive"
+            else (f"uncertainty estimation, lambda = {c.alpha_learning_gain:g}")
+        )
+        labels[f"{n}: {law}"] = r
+    png = _save_png(ctx, _FIG_FILES["fig2"], lambda p: plot_comparison(labels, p))
+    ctx.summary["figures"]["fig2"] = {"png": png, "scenarios": list(runs), "checks": fig2_checks(runs)}
+
+
+_TASK_FUNCS: dict[str, Callable[[_Context], None]] = {
+    "table1": _task_table1,
+    "table2": _task_table2,
+    "force_table": _task_force_table,
+    "fig3": _figure_task("fig3"),
+    "fig4": _figure_task("fig4"),
+    "fig2a": _scenario_task("fig2a"),
+    "fig2b": _scenario_task("fig2b"),
+    "fig2c": _scenario_task("fig2c"),
+    "fig2": _task_fig2,
+}
+
+
+def task_names() -> tuple[str, ...]:
+    """All task names in run order (``force_table`` runs only when a simulation uses the table)."""
+    return tuple(TASK_TITLES)
+
+
+# --- runner -------------------------------------------------------------------------------------------------
+def _now() -> str:
+    return datetime.now(UTC).isoformat(timespec="seconds")
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def _write(ctx: _Context) -> None:
+    ctx.summary["counts"] = count_marks(ctx.summary)
+    done = [t for t in ctx.summary["tasks"] if t["status"] == "done"]
+    ctx.summary["provenance"]["total_task_seconds"] = sum(t["seconds"] or 0.0 for t in done)
+    for rel in ("summary.json", "report.html"):
+        if rel not in ctx.summary["files"]:
+            ctx.summary["files"].append(rel)
+    write_json_atomic(ctx.out / "summary.json", ctx.summary)
+
+
+def _write_report(ctx: _Context) -> None:
+    from ahv.report.html import render_report
+
+    _write(ctx)
+    write_text_atomic(ctx.out / "report.html", render_report(ctx.summary, ctx.out))
+
+
+def reproduce(
+    out: str | os.PathLike[str] = "reproduction",
+    *,
+    quick: bool = False,
+    only: Iterable[str] | None = None,
+    force_source: str | None = None,
+    reporter: Reporter | None = None,
+    command: Sequence[str] | None = None,
+) -> dict[str, Any]:
+    """Regenerate the paper's Tables 1-2 and Figs. 2-4 into ``out`` (files: module docstring).
+
+    Parameters
+    ----------
+    out : path-like, default "reproduction"
+        Output directory (created with its parents).
+    quick : bool
+        Shorter simulations on the direct forces (:data:`QUICK_DURATION_S`, :data:`QUICK_FORCE_SOURCE`).
+    only : iterable of str, optional
+        Run only these tasks (names of :data:`TASK_TITLES`; tasks they need are added).
+    force_source : {"direct", "table"}, optional
+        Force source of every simulation (default: each scenario's own, or direct with ``quick``).
+    reporter : Reporter, optional
+        Progress events (default: none).
+    command : sequence of str, optional
+        The command line, recorded in the provenance.
+
+    Returns
+    -------
+    dict
+        The summary (as written to ``summary.json``); ``summary["tasks"]`` has each task's ``status``
+        (``"done"``, ``"failed"``, ``"skipped"``) and ``seconds``; marks and counts under ``counts``.
+
+    Raises
+    ------
+    InputError
+        Unknown task or force source, or an output directory that cannot be written (before any work).
+    KeyboardInterrupt
+        Re-raised after ``summary.json`` (marking the current task ``interrupted`` and the rest ``not
+        run``) and ``report.html`` with the finished parts have been written. A Ctrl-C (SIGINT) is
+        deferred to the next safe point of the run (module docstring).
+    """
+    from ahv.dynamics.eom import DynamicsOptions
+    from ahv.forces.model import ForceModel
+
+    if force_source not in (None, "direct", "table"):
+        raise InputError(f"force_source={force_source!r} must be 'direct' or 'table'")
+    only = None if only is None else [str(n) for n in only]
+    wanted = set(TASK_TITLES) if only is None else set(only)
+    unknown = wanted - set(TASK_TITLES)
+    if unknown:
+        raise InputError(f"unknown task(s) {', '.join(sorted(unknown))}; valid: {', '.join(TASK_TITLES)}")
+    for name in list(wanted):
+        wanted |= set(_NEEDS.get(name, ()))
+    out_dir = prepare_output_dir(out)
+    reporter = reporter or _NullReporter()
+    summary: dict[str, Any] = {
+        "schema_version": SUMMARY_SCHEMA,
+        "title": "ahv reproduction of Chen, Lin, Ma, Jin & Xu (2020), Int. J. Aerospace Eng.",
+        "mode": "quick" if quick else "full",
+        "complete": False,
+        "interrupted": False,
+        "started_utc": _now(),
+        "finished_utc": None,
+        "counts": {},
+        "provenance": {},
+        "tasks": [],
+        "table1": None,
+        "table2": None,
+        "scenarios": {},
+        "figures": {},
+        "modelling_choices": [],
+        "files": [],
+    }
+    ctx = _Context(out_dir, quick, force_source, summary, ForceModel(), DynamicsOptions())
+    if only is None or "force_table" not in only:
+        wanted.discard("force_table")  # needed only by simulations on the table (added below)
+    if ctx.needs_table() and any(n in wanted for n in SCENARIOS):
+        wanted.add("force_table")
+    names = [n for n in TASK_TITLES if n in wanted]
+    summary["provenance"] = _provenance(ctx, command)
+    from ahv.report.choices import modelling_choices
+
+    summary["modelling_choices"] = modelling_choices(
+        ctx.force_model, ctx.dynamics_options, {n: ctx.scenario(n) for n in SCENARIOS}
+    )
+    summary["tasks"] = [
+        {"name": n, "title": TASK_TITLES[n], "status": "pending", "seconds": None, "error": None}
+        for n in names
+    ]
+    tasks = {t["name"]: t for t in summary["tasks"]}
+    _write(ctx)
+    reporter.begin([(n, TASK_TITLES[n]) for n in names])
+    t0 = time.perf_counter()
+    try:
+        with ctx.interrupts:
+            for name in names:
+                ctx.checkpoint()
+                task = tasks[name]
+                needs = list(_NEEDS.get(name, ()))
+                if (
+                    name in SCENARIOS
+                    and "force_table" in tasks
+                    and ctx.scenario(name).force_source == "table"
+                ):
+                    needs.append("force_table")
+                missing = [n for n in needs if tasks.get(n, {}).get("status") != "done"]
+                if missing:
+                    task |= {"status": "skipped", "seconds": 0.0, "error": f"needs {', '.join(missing)}"}
+                    _write(ctx)
+                    reporter.finish(name, "skipped", 0.0, task["error"])
+                    continue
+                task["status"] = "running"
+                reporter.start(name)
+                t0 = time.perf_counter()
+                try:
+                    _TASK_FUNCS[name](ctx)
+                except Exception as exc:  # noqa: BLE001 - a failing task must not lose the others
+                    task |= {"status": "failed", "seconds": time.perf_counter() - t0, "error": _one_line(exc),
+                             "traceback": traceback.format_exc()}  # fmt: skip
+                else:
+                    task |= {"status": "done", "seconds": time.perf_counter() - t0}
+                _write(ctx)
+                reporter.finish(name, task["status"], task["seconds"], task["error"] or "")
+            summary["complete"] = all(t["status"] == "done" for t in summary["tasks"])
+    except KeyboardInterrupt:
+        summary["interrupted"] = True
+        for t in summary["tasks"]:
+            if t["status"] == "running":
+                t |= {"status": "interrupted", "seconds": time.perf_counter() - t0}
+                reporter.finish(t["name"], "interrupted", t["seconds"])
+            elif t["status"] == "pending":
+                t["status"] = "not run"
+        raise
+    finally:
+        summary["finished_utc"] = _now()
+        try:
+            _write_report(ctx)
+        finally:
+            reporter.end()
+    return summary
