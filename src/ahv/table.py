@@ -1271,12 +1271,12 @@ def _save_fast(table: ForceTable, fast: Path) -> None:
     would dominate the start of every simulation, while the raw copy maps in milliseconds.
     """
     for target, array in ((fast, table.data), (fast.with_suffix(".status.npy"), table.status)):
-        tmp = target.with_name(target.name + ".tmp")
+        tmp = target.with_name(f"{target.name}.{os.getpid()}.tmp")  # per process: workers may race here
         with open(tmp, "wb") as fh:
             np.save(fh, array)
         os.replace(tmp, target)
     meta = fast.with_suffix(".json")
-    tmp = meta.with_name(meta.name + ".tmp")
+    tmp = meta.with_name(f"{meta.name}.{os.getpid()}.tmp")
     tmp.write_text(json.dumps(table.attrs))
     os.replace(tmp, meta)
 

@@ -1,1 +1,181 @@
-"""``ahv campaign`` (registered on the ``ahv`` app when :mod:`ahv.cli` is imported)."""
+"""``ahv campaign`` (registered on the ``ahv`` app when :mod:`ahv.cli` is imported).
+
+Exit codes: 0 when the campaign meets its pass criteria, 3 when it does not (the results are written all
+the same), 2 for a bad campaign file or option, 1 for another failure (e.g. a lost Dask cluster; the
+finished runs are kept for ``--resume``), 130 when interrupted (likewise resumable).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from ahv.cli import command, emit
+from ahv.errors import ConfigError, InputError
+
+__all__ = ["RichProgress", "campaign"]
+
+
+class RichProgress:
+    """A rich progress bar on stderr: runs done / total, failures, elapsed time and ETA."""
+
+    def __init__(self) -> None:
+        from rich.console import Console
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+
+        self._progress = Progress(
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("runs  [red]{task.fields[failures]} failing[/red]"),
+            TimeElapsedColumn(),
+            TextColumn("ETA"),
+            TimeRemainingColumn(),
+            console=Console(stderr=True),
+            transient=False,
+        )
+        self._task = None
+        self._failures = 0
+
+    def start(self, total: int, done: int, failed: int, executor: str) -> None:
+        self._failures = failed
+        self._progress.console.print(f"ahv campaign: {total} runs ({done} already done) on {executor}")
+        self._progress.start()
+        self._task = self._progress.add_task("preparing", total=total, completed=done, failures=failed)
+
+    def stage(self, text: str) -> None:
+        if self._task is not None:
+            self._progress.update(self._task, description=text)
+
+    def advance(self, outcome: Any, passed: bool) -> None:
+        self._failures += not passed
+        self._progress.update(self._task, advance=1, failures=self._failures)
+
+    def finish(self) -> None:
+        if self._task is not None:
+            self._progress.update(self._task, description="done")
+        self._progress.stop()
+
+
+def _list() -> None:
+    from ahv.campaign.config import list_campaigns
+
+    found = list_campaigns()
+    typer.echo("Built-in campaigns (ahv campaign NAME, or a campaign TOML path):")
+    for name, description in found.items():
+        typer.echo(f"  {name}  {description}")
+
+
+@command
+def campaign(
+    file: Annotated[
+        str | None, typer.Argument(help="Campaign TOML file, or a built-in name (fig4-corners).")
+    ] = None,
+    runs: Annotated[int | None, typer.Option(help="Number of runs (default: the file's).")] = None,
+    workers: Annotated[
+        int | None, typer.Option(help="Local process pool of N workers (default: one per core).")
+    ] = None,
+    scheduler: Annotated[
+        str | None, typer.Option(help="Run on an existing Dask cluster: tcp://HOST:PORT.")
+    ] = None,
+    dask_local: Annotated[
+        int | None, typer.Option(help="Run on a Dask LocalCluster of N worker processes on 127.0.0.1.")
+    ] = None,
+    serial: Annotated[bool, typer.Option(help="Run in this process, one run after the other.")] = False,
+    out: Annotated[Path | None, typer.Option(help="Output directory (default: ./CAMPAIGN_NAME).")] = None,
+    resume: Annotated[
+        bool, typer.Option(help="Continue an interrupted campaign in --out, skipping finished runs.")
+    ] = False,
+    seed: Annotated[int | None, typer.Option(help="Root seed (default: the file's).")] = None,
+    plots: Annotated[bool, typer.Option("--plots/--no-plots", help="Write the summary PNGs.")] = True,
+    progress: Annotated[
+        bool | None,
+        typer.Option("--progress/--no-progress", help="Progress bar on stderr (default: when a terminal)."),
+    ] = None,
+    list_: Annotated[bool, typer.Option("--list", help="List the built-in campaigns and exit.")] = False,
+    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Run a Monte Carlo robustness campaign: dispersed runs of a scenario, pass/fail, netCDF + HTML summary.
+
+    Exit code 0 when the campaign meets its pass criteria, 3 when it does not, 2 for a bad campaign file
+    or option, 1 for an executor failure (finished runs are kept: continue with --resume).
+    """
+    if list_:
+        _list()
+        return
+    if file is None:
+        raise InputError("give a campaign TOML file or a built-in name (see ahv campaign --list)")
+    from ahv.campaign.config import load_campaign
+    from ahv.campaign.executors import make_executor
+
+    try:
+        spec = load_campaign(file)
+        if runs is not None and runs < 1:
+            raise ConfigError(f"--runs={runs} must be >= 1")
+        if seed is not None and seed < 0:
+            raise ConfigError(f"--seed={seed} must be >= 0")
+        if workers is not None and workers < 1:
+            raise ConfigError(f"--workers={workers} must be >= 1")
+        executor = make_executor(workers=workers, scheduler=scheduler, dask_local=dask_local, serial=serial)
+    except ConfigError as exc:
+        raise InputError(str(exc)) from None
+
+    from ahv.campaign.runner import run_campaign
+
+    show = sys.stderr.isatty() and not json_out if progress is None else progress
+    try:
+        result = run_campaign(
+            spec, out, runs=runs, seed=seed, executor=executor, resume=resume, plots=plots,
+            progress=RichProgress() if show else None,
+        )  # fmt: skip
+    except ConfigError as exc:
+        raise InputError(str(exc)) from None
+    worst = [w for w in result.summary.get("worst_runs", []) if not w["passed"]][:5]
+    if json_out:
+        payload = {
+            "campaign": result.name,
+            "passed": result.passed,
+            "runs": result.runs,
+            "n_passed": result.n_passed,
+            "pass_rate": result.pass_rate,
+            "min_pass_rate": result.min_pass_rate,
+            "status_counts": result.status_counts,
+            "executor": result.executor,
+            "resumed_runs": result.resumed,
+            "wall_time_s": result.wall_time_s,
+            "out": str(result.out),
+            "files": {k: str(v) for k, v in result.files.items()},
+            "failed_runs": worst,
+        }
+        typer.echo(json.dumps(payload, allow_nan=False))
+    else:
+        verdict = "passed" if result.passed else "FAILED"
+        data: dict[str, Any] = {
+            "verdict": verdict,
+            "runs_passed": f"{result.n_passed} of {result.runs}",
+            "pass_rate": result.pass_rate,
+            "min_pass_rate": result.min_pass_rate,
+            "status": ", ".join(f"{k} {v}" for k, v in sorted(result.status_counts.items())),
+            "executor": result.executor,
+            "wall_time_s": result.wall_time_s,
+        }
+        data |= {k: str(v) for k, v in result.files.items() if k in ("netcdf", "metrics_csv", "html")}
+        emit(data, False, title=f"Campaign {result.name}: {verdict}")
+        if worst:
+            typer.echo("worst failed runs:")
+        for w in worst:
+            values = ", ".join(f"{k} = {v:g}" for k, v in w["values"].items())
+            typer.echo(f"  run {w['run']} ({values}): {w['status']}; {w['failed'] or w['message']}")
+    if not result.passed:
+        raise typer.Exit(3)
