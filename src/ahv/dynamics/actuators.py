@@ -75,8 +75,10 @@ def _second_order(pos, rate, cmd, omega, zeta, lo, hi, rate_max):
 
 
 @numba.njit(cache=True)
-def actuator_rhs_kernel(xa, cmd, ap, out):
+def actuator_rhs_kernel(xa, cmd, ap, out, offset=0):
     """Derivatives of the actuator states ``xa`` = (delta_e, delta_e_dot, Phi, Phi_dot) for commands
-    ``cmd`` = (delta_ec, Phi_c); ``ap`` from :meth:`ActuatorParams.to_array`."""
-    out[0], out[1] = _second_order(xa[0], xa[1], cmd[0], ap[0], ap[1], ap[2], ap[3], ap[4])
-    out[2], out[3] = _second_order(xa[2], xa[3], cmd[1], ap[5], ap[6], ap[7], ap[8], ap[9])
+    ``cmd`` = (delta_ec, Phi_c); ``ap`` from :meth:`ActuatorParams.to_array`. With ``offset``, the four
+    states sit at ``xa[offset:offset + 4]`` and so do their derivatives in ``out`` (no slicing)."""
+    o = offset
+    out[o], out[o + 1] = _second_order(xa[o], xa[o + 1], cmd[0], ap[0], ap[1], ap[2], ap[3], ap[4])
+    out[o + 2], out[o + 3] = _second_order(xa[o + 2], xa[o + 3], cmd[1], ap[5], ap[6], ap[7], ap[8], ap[9])

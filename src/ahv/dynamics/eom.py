@@ -108,32 +108,32 @@ def forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data):
 
 
 @numba.njit(cache=True)
-def _solve5(a, b):
-    """Solve the 5x5 system a x = b in place by Gaussian elimination with partial pivoting.
+def _solve5_rows(w):
+    """Solve the 5x5 system in rows 0-4 of ``w`` for the right-hand side in row 5 (overwritten by x).
 
-    Hand-written because LAPACK's call overhead from numba is ~10x the arithmetic of a 5x5 solve.
+    Gaussian elimination with partial pivoting, hand-written: LAPACK's call overhead from numba is ~10x the
+    arithmetic of a 5x5 solve, and indexing one work array avoids allocating or slicing per call.
     """
     n = 5
     for k in range(n):
         piv = k
         for i in range(k + 1, n):
-            if abs(a[i, k]) > abs(a[piv, k]):
+            if abs(w[i, k]) > abs(w[piv, k]):
                 piv = i
         if piv != k:
             for j in range(n):
-                a[k, j], a[piv, j] = a[piv, j], a[k, j]
-            b[k], b[piv] = b[piv], b[k]
+                w[k, j], w[piv, j] = w[piv, j], w[k, j]
+            w[5, k], w[5, piv] = w[5, piv], w[5, k]
         for i in range(k + 1, n):
-            f = a[i, k] / a[k, k]
+            f = w[i, k] / w[k, k]
             for j in range(k, n):
-                a[i, j] -= f * a[k, j]
-            b[i] -= f * b[k]
+                w[i, j] -= f * w[k, j]
+            w[5, i] -= f * w[5, k]
     for i in range(n - 1, -1, -1):
-        acc = b[i]
+        acc = w[5, i]
         for j in range(i + 1, n):
-            acc -= a[i, j] * b[j]
-        b[i] = acc / a[i, i]
-    return b
+            acc -= w[i, j] * w[5, j]
+        w[5, i] = acc / w[i, i]
 
 
 @numba.njit(cache=True)
@@ -224,38 +224,38 @@ def rhs_work_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, o
     lf, la = dp[DP.LAMBDA_F], dp[DP.LAMBDA_A]
     pf, pa = dp[DP.PSI_F], dp[DP.PSI_A]
     lam = la * eta_a + lf * eta_f
-    a = work[:5]
-    b = work[5]
-    a[:, :] = 0.0
-    a[0, 0] = m
-    a[0, 2] = lam
-    a[1, 1] = m
-    a[1, 3] = lf
-    a[1, 4] = la
-    a[2, 0] = lam
-    a[2, 2] = dp[DP.IY] + eta_a * eta_a + eta_f * eta_f
-    a[2, 3] = -pf
-    a[2, 4] = -pa
-    a[3, 1] = lf
-    a[3, 2] = -pf
-    a[3, 3] = 1.0
-    a[4, 1] = la
-    a[4, 2] = -pa
-    a[4, 4] = 1.0
-    b[0] = fx - m * q * ww - 2.0 * q * (la * eta_a_dot + lf * eta_f_dot)
-    b[1] = fz + m * q * uu + q * q * lam
-    b[2] = mom - q * ww * lam - 2.0 * q * (eta_a * eta_a_dot + eta_f * eta_f_dot)
-    b[3] = n_f + q * uu * lf - 2.0 * zf * wf * eta_f_dot - (wf * wf - q * q) * eta_f
-    b[4] = n_a + q * uu * la - 2.0 * za * wa * eta_a_dot - (wa * wa - q * q) * eta_a
-    acc = _solve5(a, b)
-    udot, wdot = acc[0], acc[1]
+    for i in range(5):  # rows 0-4: the matrix, row 5: the right-hand side (no views: they cost)
+        for j in range(5):
+            work[i, j] = 0.0
+    work[0, 0] = m
+    work[0, 2] = lam
+    work[1, 1] = m
+    work[1, 3] = lf
+    work[1, 4] = la
+    work[2, 0] = lam
+    work[2, 2] = dp[DP.IY] + eta_a * eta_a + eta_f * eta_f
+    work[2, 3] = -pf
+    work[2, 4] = -pa
+    work[3, 1] = lf
+    work[3, 2] = -pf
+    work[3, 3] = 1.0
+    work[4, 1] = la
+    work[4, 2] = -pa
+    work[4, 4] = 1.0
+    work[5, 0] = fx - m * q * ww - 2.0 * q * (la * eta_a_dot + lf * eta_f_dot)
+    work[5, 1] = fz + m * q * uu + q * q * lam
+    work[5, 2] = mom - q * ww * lam - 2.0 * q * (eta_a * eta_a_dot + eta_f * eta_f_dot)
+    work[5, 3] = n_f + q * uu * lf - 2.0 * zf * wf * eta_f_dot - (wf * wf - q * q) * eta_f
+    work[5, 4] = n_a + q * uu * la - 2.0 * za * wa * eta_a_dot - (wa * wa - q * q) * eta_a
+    _solve5_rows(work)
+    udot, wdot = work[5, 0], work[5, 1]
     out[S.V] = (uu * udot + ww * wdot) / v  # paper Eq. (4)
     out[S.ALPHA] = (uu * wdot - ww * udot) / (v * v)
-    out[S.Q] = acc[2]
+    out[S.Q] = work[5, 2]
     out[S.ETA_F] = eta_f_dot
-    out[S.ETA_F_DOT] = acc[3]
+    out[S.ETA_F_DOT] = work[5, 3]
     out[S.ETA_A] = eta_a_dot
-    out[S.ETA_A_DOT] = acc[4]
+    out[S.ETA_A_DOT] = work[5, 4]
     return OK
 
 

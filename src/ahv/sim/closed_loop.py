@@ -75,20 +75,21 @@ def command_at(t, base, profile):
 def _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, dz, work=None):
     """dz/dt of plant + actuators for held actuator commands ``cmd``; returns the plant status.
 
-    ``work`` (7, 5): scratch space (row 6 holds the plant input); allocated when not given.
+    ``work`` (7, 5): scratch space (row 6 holds the plant input); allocated when not given. The plant reads
+    ``z[:9]`` and the actuators ``z[9:13]`` in place: slicing per stage costs more than the arithmetic.
     """
     if work is None:
         work = np.empty((7, 5))
-    u = work[6, :2]
+    u = work[6]
     u[0] = z[N_STATES]
     u[1] = z[N_STATES + 2]
-    st = rhs_work_kernel(model, z[:N_STATES], u, fp, dp, ts, tst, tn, td, dz[:N_STATES], work[:6])
+    st = rhs_work_kernel(model, z, u, fp, dp, ts, tst, tn, td, dz, work)
     if st != OK:
         return st
     if dist[0] > 0.5:  # paper Eq. (57)-(58): additive on alpha-dot [rad/s] and q-dot [rad/s^2]
         dz[S.ALPHA] += dist[1] * math.sin(dist[2] * t + dist[5])
         dz[S.Q] += dist[3] * math.sin(dist[4] * t + dist[6])
-    actuator_rhs_kernel(z[N_STATES:], cmd, ap, dz[N_STATES:])
+    actuator_rhs_kernel(z, cmd, ap, dz, N_STATES)
     return OK
 
 
