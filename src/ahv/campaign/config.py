@@ -73,6 +73,7 @@ from pydantic import (
 )
 
 from ahv.errors import ConfigError
+from ahv.tomlfiles import read_builtin_or_file
 
 __all__ = [
     "DEFAULT_CHANNELS",
@@ -838,22 +839,9 @@ def load_campaign(name_or_path: str | os.PathLike[str]) -> Campaign:
         Unknown built-in, unreadable file, invalid TOML, or a validation error; the one-line message
         names the file, the field path and the problem.
     """
-    builtins = _builtin_files()
-    key = os.fspath(name_or_path)
-    if not isinstance(name_or_path, os.PathLike) and key in builtins:
-        text = builtins[key].read_text(encoding="utf-8")
-        return campaign_from_toml(text, f"{key} (built-in)")
-    path = Path(key)
-    if not path.is_file():
-        if path.suffix != ".toml" and os.sep not in key and "/" not in key:
-            raise ConfigError(
-                f"campaign {key!r} is neither a built-in ({', '.join(sorted(builtins)) or 'none'}) nor a file"
-            )
-        raise ConfigError(f"campaign {key}: no such file")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"campaign {path}: cannot read: {exc}") from None
+    text, source, path = read_builtin_or_file("campaign", name_or_path, _builtin_files())
+    if path is None:
+        return campaign_from_toml(text, source)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

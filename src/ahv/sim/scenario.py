@@ -44,7 +44,6 @@ import math
 import os
 import tomllib
 from importlib import resources
-from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
@@ -61,6 +60,7 @@ from pydantic_core import PydanticCustomError
 
 from ahv.control.smc import GAIN_FIELDS, GAIN_RANGES
 from ahv.errors import ConfigError
+from ahv.tomlfiles import read_builtin_or_file
 from ahv.units import DEG
 
 __all__ = [
@@ -590,26 +590,9 @@ def load_scenario(name_or_path: str | os.PathLike[str]) -> Scenario:
         Unknown built-in, unreadable file, invalid TOML, or a validation error; the one-line message
         names the file, the field path and the problem.
     """
-    builtins = _builtin_files()
-    key = os.fspath(name_or_path)
-    if not isinstance(name_or_path, os.PathLike) and key in builtins:
-        text = builtins[key].read_text(encoding="utf-8")
-        source = f"{key} (built-in)"
-        data = _parse(text, source)
-    else:
-        path = Path(key)
-        if not path.is_file():
-            if path.suffix != ".toml" and os.sep not in key and "/" not in key:
-                raise ConfigError(
-                    f"scenario {key!r} is neither a built-in ({', '.join(sorted(builtins))}) nor a file"
-                )
-            raise ConfigError(f"scenario {key}: no such file")
-        try:
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ConfigError(f"scenario {path}: cannot read: {exc}") from None
-        source = path.name
-        data = _parse(text, source)
+    text, source, path = read_builtin_or_file("scenario", name_or_path, _builtin_files())
+    data = _parse(text, source)
+    if path is not None:
         data.setdefault("name", path.stem)
     return _validate(data, source)
 
