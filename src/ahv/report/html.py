@@ -83,6 +83,22 @@ def _table(headers: Sequence[str], body: Sequence[str], cls: str = "") -> str:
     return f"<table{attr}><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
 
 
+def _judged_table(section: str, rows: list, labels: tuple[str, ...]) -> str:
+    """Judged numbers: the ``labels`` columns, then paper, ahv, deviation, tolerance, mark and note."""
+    body = []
+    for i, r in enumerate(rows):
+        p = (section, "rows", i)
+        cells = [_text(r[k]) for k in labels]
+        cells += [
+            _cell(r, "paper", p),
+            _cell(r, "ours", p),
+            _cell(r, "deviation", p),
+            _cell(r, "tolerance", p),
+        ]
+        body.append(_tr(r, [*cells, _mark_cell(r, p), _text(r.get("note", ""))]))
+    return _table((*labels, "paper", "ahv", "deviation", "tolerance", "mark", "note"), body)
+
+
 def _tr(row: Mapping | None, cells: Sequence[str]) -> str:
     attr = f' data-id="{_e(row["id"])}"' if row is not None and "id" in row else ""
     return f"<tr{attr}>{''.join(cells)}</tr>"
@@ -159,30 +175,7 @@ def _table1(s: Mapping) -> str:
         "The paper lists <i>Ma 6.5, H 24 km</i> twice with different values (MODEL_NOTES §13.11); ours is "
         "shown beside both rows, neither is judged.</p>"
     )
-    body = []
-    for i, r in enumerate(t1["rows"]):
-        p = ("table1", "rows", i)
-        body.append(
-            _tr(
-                r,
-                [
-                    _text(r["condition"]),
-                    _text(r["model"]),
-                    _text(r["quantity"]),
-                    _cell(r, "paper", p),
-                    _cell(r, "ours", p),
-                    _cell(r, "deviation", p),
-                    _cell(r, "tolerance", p),
-                    _mark_cell(r, p),
-                    _text(r.get("note", "")),
-                ],
-            )
-        )
-    out.append(
-        _table(
-            ("condition", "model", "quantity", "paper", "ahv", "deviation", "tolerance", "mark", "note"), body
-        )
-    )
+    out.append(_judged_table("table1", t1["rows"], ("condition", "model", "quantity")))
     body = []
     for i, r in enumerate(t1.get("trims", [])):
         p = ("table1", "trims", i)
@@ -233,28 +226,7 @@ def _table2(s: Mapping) -> str:
         "participation factors and matched to the paper's by label. Complex pairs: "
         f"{_e(t2.get('comparison', ''))}. Tolerance ±10 % (WCFDM ±3 %).</p>"
     )
-    body = []
-    for i, r in enumerate(t2["rows"]):
-        p = ("table2", "rows", i)
-        body.append(
-            _tr(
-                r,
-                [
-                    _text(r["model"]),
-                    _text(r["mode"]),
-                    _text(r["part"]),
-                    _cell(r, "paper", p),
-                    _cell(r, "ours", p),
-                    _cell(r, "deviation", p),
-                    _cell(r, "tolerance", p),
-                    _mark_cell(r, p),
-                    _text(r.get("note", "")),
-                ],
-            )
-        )
-    out.append(
-        _table(("model", "mode", "part", "paper", "ahv", "deviation", "tolerance", "mark", "note"), body)
-    )
+    out.append(_judged_table("table2", t2["rows"], ("model", "mode", "part")))
     out.append("<p>The paper's statements about Table 2:</p>")
     out.append(_checks_table(t2.get("statements", []), ("table2", "statements")))
     for kind, modes in t2.get("modes", {}).items():
