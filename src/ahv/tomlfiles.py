@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
+from importlib import resources
 from pathlib import Path
 
 from ahv.errors import ConfigError
@@ -47,3 +48,13 @@ def read_builtin_or_file(
         return path.read_text(encoding="utf-8"), path.name, path
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{kind} {path}: cannot read: {exc}") from None
+
+
+def builtin_files(*parts: str) -> dict[str, Path]:
+    """The packaged ``*.toml`` files under ``ahv/<parts...>``, by name without the suffix (empty if none)."""
+    root = resources.files("ahv").joinpath(*parts)
+    try:
+        entries = list(root.iterdir())
+    except (FileNotFoundError, NotADirectoryError):
+        return {}
+    return {p.name[: -len(".toml")]: p for p in entries if p.name.endswith(".toml")}

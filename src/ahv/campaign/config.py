@@ -56,7 +56,6 @@ import math
 import os
 import re
 import tomllib
-from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal
 
@@ -73,7 +72,7 @@ from pydantic import (
 )
 
 from ahv.errors import ConfigError
-from ahv.tomlfiles import read_builtin_or_file
+from ahv.tomlfiles import builtin_files, read_builtin_or_file
 
 __all__ = [
     "DEFAULT_CHANNELS",
@@ -790,12 +789,7 @@ def _validate(data: dict[str, Any], source: str) -> Campaign:
 
 
 def _builtin_files() -> dict[str, Any]:
-    root = resources.files("ahv").joinpath(*_CAMPAIGN_DIR)
-    try:
-        entries = list(root.iterdir())
-    except (FileNotFoundError, NotADirectoryError):
-        return {}
-    return {p.name[: -len(".toml")]: p for p in entries if p.name.endswith(".toml")}
+    return builtin_files(*_CAMPAIGN_DIR)
 
 
 def list_campaigns() -> dict[str, str]:

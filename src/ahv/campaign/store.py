@@ -30,7 +30,7 @@ import math
 import os
 import shutil
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -41,6 +41,7 @@ from ahv import __version__
 from ahv.campaign.plan import CampaignPlan
 from ahv.campaign.worker import RunOutcome
 from ahv.errors import ConfigError
+from ahv.fileio import atomic_write
 
 __all__ = [
     "JOURNAL",
@@ -57,23 +58,6 @@ METRICS_CSV = "metrics.csv"
 TIMING_CSV = "timing.csv"
 JOURNAL = ".journal"
 _MANIFEST = "manifest.json"
-
-
-def _atomic(path: Path, write: Callable[[str], None]) -> Path:
-    """``write(tmp)`` on a temporary file beside ``path``, fsync it, then rename it over ``path``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 class RunJournal:
@@ -124,7 +108,11 @@ class RunJournal:
             for stale in self.dir.glob("run_*.npz"):  # shards without a manifest cannot be trusted
                 stale.unlink()
             ident = plan.identity() | {"created_utc": datetime.now(UTC).isoformat(timespec="seconds")}
-            _atomic(manifest, lambda tmp: Path(tmp).write_text(json.dumps(ident, indent=1), encoding="utf-8"))
+            atomic_write(
+                manifest,
+                lambda tmp: Path(tmp).write_text(json.dumps(ident, indent=1), encoding="utf-8"),
+                fsync=True,
+            )
 
     def _path(self, index: int) -> Path:
         return self.dir / f"run_{index:07d}.npz"
@@ -414,7 +402,7 @@ def write_results(
                 f.attrs[k] = v
 
     try:
-        path = _atomic(out / NETCDF, write_nc)
+        path = atomic_write(out / NETCDF, write_nc, fsync=True)
         for tmp, name in ((csv_tmp, METRICS_CSV), (tim_tmp, TIMING_CSV)):
             with open(tmp, "rb+") as fh:
                 os.fsync(fh.fileno())

@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from ahv.errors import InputError
+from ahv.fileio import atomic_write
 from ahv.report.paper import (
     DUPLICATED_ROW_MARK,
     PAPER_TABLE_1,
@@ -119,23 +120,6 @@ class _NullReporter:
 
 
 # --- files --------------------------------------------------------------------------------------------------
-def _atomic(path: Path, write: Callable[[str], None]) -> Path:
-    """Call ``write(tmp)`` on a temporary file beside ``path``, then move it over ``path``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        mask = os.umask(0o022)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
 def write_json_atomic(path: str | os.PathLike[str], data: Any) -> Path:
     """Write ``data`` as indented JSON (NaN -> null) to ``path`` via a temporary file and ``os.replace``.
 
@@ -157,7 +141,7 @@ def write_json_atomic(path: str | os.PathLike[str], data: Any) -> Path:
     def write(tmp: str) -> None:
         Path(tmp).write_text(text, encoding="utf-8")
 
-    return _atomic(Path(path), write)
+    return atomic_write(Path(path), write)
 
 
 def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
@@ -166,7 +150,7 @@ def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
     def write(tmp: str) -> None:
         Path(tmp).write_text(text, encoding="utf-8")
 
-    return _atomic(Path(path), write)
+    return atomic_write(Path(path), write)
 
 
 def prepare_output_dir(out: str | os.PathLike[str]) -> Path:
@@ -718,7 +702,7 @@ def _save_png(ctx: _Context, rel: str, plot: Callable[[Path], Any]) -> str:
     def write(tmp: str) -> None:
         plot(Path(tmp))
 
-    _atomic(path, write)
+    atomic_write(path, write)
     return ctx.add_file(path)
 
 

@@ -62,9 +62,8 @@ import dataclasses
 import io
 import json
 import os
-import tempfile
 import tomllib
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -74,6 +73,7 @@ import numpy as np
 
 from ahv import __version__
 from ahv.errors import ConfigError
+from ahv.fileio import atomic_write
 from ahv.provenance import git_revision
 from ahv.sim.closed_loop import CHANNEL_UNITS as KERNEL_CHANNEL_UNITS
 from ahv.sim.closed_loop import CHANNELS
@@ -111,24 +111,6 @@ def provenance(**extra: Any) -> dict[str, Any]:
         "git_revision": git_revision(),
         "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
     } | extra
-
-
-def _atomic_write(path: Path, write: Callable[[str], None]) -> Path:
-    """Call ``write(tmp)`` on a temporary file beside ``path``, then move it over ``path`` (os.replace)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        mask = os.umask(0o022)
-        os.umask(mask)
-        os.chmod(tmp, path.stat().st_mode & 0o777 if path.exists() else 0o666 & ~mask)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def to_jsonable(value: Any) -> Any:
@@ -300,7 +282,7 @@ class SimResult:
             ``path``.
         """
         ds = self.to_xarray()
-        return _atomic_write(Path(path), lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf"))
+        return atomic_write(Path(path), lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf"))
 
     def to_csv(self, path: str | os.PathLike[str]) -> Path:
         """Write a CSV file: ``#`` comment lines (status, message, provenance, scenario as JSON), then a
@@ -332,7 +314,7 @@ class SimResult:
         def write(tmp: str) -> None:
             Path(tmp).write_text(text, encoding="utf-8")
 
-        return _atomic_write(Path(path), write)
+        return atomic_write(Path(path), write)
 
     def to_mat(self, path: str | os.PathLike[str]) -> Path:
         """Write a MATLAB/Octave ``.mat`` file (:func:`scipy.io.savemat`, format 5).
@@ -364,7 +346,7 @@ class SimResult:
             with open(tmp, "wb") as fh:
                 savemat(fh, mdict, oned_as="column", do_compression=True)
 
-        return _atomic_write(Path(path), write)
+        return atomic_write(Path(path), write)
 
     def save(
         self, directory: str | os.PathLike[str], formats: Iterable[str] = ("csv",), stem: str | None = None

@@ -43,7 +43,6 @@ from __future__ import annotations
 import math
 import os
 import tomllib
-from importlib import resources
 from typing import Annotated, Any, Literal
 
 import numpy as np
@@ -60,7 +59,7 @@ from pydantic_core import PydanticCustomError
 
 from ahv.control.smc import GAIN_FIELDS, GAIN_RANGES
 from ahv.errors import ConfigError
-from ahv.tomlfiles import read_builtin_or_file
+from ahv.tomlfiles import builtin_files, read_builtin_or_file
 from ahv.units import DEG
 
 __all__ = [
@@ -550,8 +549,7 @@ def _validate(data: dict[str, Any], source: str) -> Scenario:
 
 
 def _builtin_files() -> dict[str, Any]:
-    root = resources.files("ahv").joinpath(*_SCENARIO_DIR)
-    return {p.name[: -len(".toml")]: p for p in root.iterdir() if p.name.endswith(".toml")}
+    return builtin_files(*_SCENARIO_DIR)
 
 
 def list_scenarios() -> dict[str, str]:
