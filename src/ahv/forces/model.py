@@ -128,6 +128,408 @@ def _piston_pressure(p_i, rho_i, a_i, v_n, gamma):
     return p_i * base ** (2.0 * gamma / (gamma - 1.0))
 
 
+# --- sections of the force model ----------------------------------------------------------------------------
+# Each section adds its loads to the accumulator tuple acc = (F_x, F_z, M_y, N_f, N_a, total shear) in the
+# same order as one sequential sum, so that a composition of sections is bit-identical whichever kernel
+# composes it (forces_rates_kernel and any kernel reusing its sections).
+_ACC0 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@numba.njit(cache=True)
+def _input_status(h, v, alpha, eta_f, eta_a, delta_e, phi):
+    """``NONFINITE`` for a NaN/inf input, ``BELOW_RANGE`` for Phi < 0 or V <= 0, else ``OK``."""
+    if not (
+        math.isfinite(h) and math.isfinite(v) and math.isfinite(alpha) and math.isfinite(eta_f)
+        and math.isfinite(eta_a) and math.isfinite(delta_e) and math.isfinite(phi)
+    ):  # fmt: skip
+        return NONFINITE
+    if phi < 0.0 or v <= 0.0:
+        return BELOW_RANGE
+    return OK
+
+
+@numba.njit(cache=True)
+def _add_shear(acc, s, ph, x, z, p):
+    """acc plus a friction force s [N/m] along the panel tangent at angle ph, acting at (x, z)."""
+    fx, fz, my, n_f, n_a, shear = acc
+    gx, gz = s * math.cos(ph), s * math.sin(ph)
+    return fx + gx, fz + gz, my + _moment(x, z, gx, gz, p[P.X_CG], p[P.Z_CG]), n_f, n_a, shear + s
+
+
+@numba.njit(cache=True)
+def _upper_surface(mach, p_inf, t_inf, alpha, dtf, dta, p, acc):
+    """Section 3a: upper surface, fore (nose -> CG) and aft (CG -> TE) panels, free-stream turns (§2.3).
+
+    Returns ``(acc, p_uf, t_uf, p_ua, t_ua, status)`` (panel pressures [Pa] and temperatures [K]).
+    """
+    fx, fz, my, n_f, n_a, shear = acc
+    gam = p[P.GAMMA]
+    x_cg = p[P.X_CG]
+    z_cg = p[P.Z_CG]
+    tau1u = p[P.TAU1U]
+    len_uf = x_cg / math.cos(tau1u)
+    len_ua = (p[P.L_TOTAL] - x_cg) / math.cos(tau1u)
+    phi_uf = tau1u - dtf
+    m_uf, p_uf, t_uf, st = turn_kernel(mach, p_inf, t_inf, phi_uf - alpha, gam)
+    if st != OK:
+        return acc, np.nan, np.nan, np.nan, np.nan, st
+    phi_ua = tau1u + dta
+    m_ua, p_ua, t_ua, st = turn_kernel(mach, p_inf, t_inf, phi_ua - alpha, gam)
+    if st != OK:
+        return acc, np.nan, np.nan, np.nan, np.nan, st
+    gx, gz = _panel_force(p_uf - p_inf, len_uf, phi_uf, False)
+    fx += gx
+    fz += gz
+    my += _moment(0.5 * x_cg, 0.5 * x_cg * math.tan(tau1u), gx, gz, x_cg, z_cg)
+    n_f -= (p_uf - p_inf) * p[P.IPHI_UPPER_F]  # upper surface: upward load per unit x is -p_g
+    gx, gz = _panel_force(p_ua - p_inf, len_ua, phi_ua, False)
+    fx += gx
+    fz += gz
+    xm = 0.5 * (x_cg + p[P.L_TOTAL])
+    my += _moment(xm, xm * math.tan(tau1u), gx, gz, x_cg, z_cg)
+    n_a -= (p_ua - p_inf) * p[P.IPHI_UPPER_A]
+    acc = (fx, fz, my, n_f, n_a, shear)
+    if p[P.OPT_VISCOUS] > 0.5:
+        t_wall = p[P.T_WALL]
+        r_gas = p[P.R_GAS]
+        s_a = eckert_shear_kernel(m_ua, p_ua, t_ua, len_uf, len_uf + len_ua, t_wall, gam, r_gas)
+        s_f = eckert_shear_kernel(m_uf, p_uf, t_uf, 0.0, len_uf, t_wall, gam, r_gas)
+        acc = _add_shear(acc, s_f, phi_uf, 0.5 * x_cg, 0.5 * x_cg * math.tan(tau1u), p)
+        acc = _add_shear(acc, s_a, phi_ua, xm, xm * math.tan(tau1u), p)
+    return acc, p_uf, t_uf, p_ua, t_ua, OK
+
+
+@numba.njit(cache=True)
+def _lower_forebody(mach, p_inf, t_inf, alpha, dtf, p, acc):
+    """Section 3b: lower forebody (ramp); bow shock -> region 1, flow parallel to the deflected ramp.
+
+    Returns ``(acc, theta_bow, beta, mach1, p1, t1, status)``.
+    """
+    fx, fz, my, n_f, n_a, shear = acc
+    gam = p[P.GAMMA]
+    nan = np.nan
+    tau1l = p[P.TAU1L]
+    l_f = p[P.L_F]
+    phi_lf = -tau1l - dtf
+    theta_bow = alpha - phi_lf
+    if theta_bow > 0.0:
+        beta, pr1, _, tr1, mach1, _, st = oblique_shock_kernel(mach, theta_bow, gam)
+        p1 = p_inf * pr1
+        t1 = t_inf * tr1
+    else:  # the ramp expands the flow (alpha < -tau1l): region 1 behind a fan led by the Mach line
+        beta = math.asin(1.0 / mach) if mach >= 1.0 else nan
+        mach1, p1, t1, st = turn_kernel(mach, p_inf, t_inf, theta_bow, gam)
+    if st != OK:
+        return acc, theta_bow, nan, nan, nan, nan, st
+    len_lf = l_f / math.cos(tau1l)
+    gx, gz = _panel_force(p1 - p_inf, len_lf, phi_lf, True)
+    fx += gx
+    fz += gz
+    my += _moment(0.5 * l_f, 0.5 * p[P.Z_RAMP], gx, gz, p[P.X_CG], p[P.Z_CG])
+    n_f += (p1 - p_inf) * p[P.IPHI_LOWER_F]
+    acc = (fx, fz, my, n_f, n_a, shear)
+    if p[P.OPT_VISCOUS] > 0.5:
+        s = eckert_shear_kernel(mach1, p1, t1, 0.0, len_lf, p[P.T_WALL], gam, p[P.R_GAS])
+        acc = _add_shear(acc, s, phi_lf, 0.5 * l_f, 0.5 * p[P.Z_RAMP], p)
+    return acc, theta_bow, beta, mach1, p1, t1, OK
+
+
+@numba.njit(cache=True)
+def _capture(v, rho_inf, alpha, dtf, beta, mach1, p1, t1, p):
+    """Section 4: inlet capture; a bow shock outside the cowl lip spills (§2.3).
+
+    Returns ``(spill, v1, mdot)``: spillage flag, region-1 speed [m/s], captured mass flow [kg/(s m)].
+    """
+    gam = p[P.GAMMA]
+    r_gas = p[P.R_GAS]
+    v1 = mach1 * math.sqrt(gam * r_gas * t1)
+    rho1 = p1 / (r_gas * t1)
+    spill = beta - alpha >= p[P.LIP_ANGLE] + dtf
+    if spill:
+        mdot = rho1 * v1 * p[P.H_I] * math.cos(p[P.TAU1L])
+    else:
+        mdot = rho_inf * v * p[P.R_LIP] * math.sin(p[P.LIP_ANGLE] + alpha + dtf)
+    return spill, v1, mdot
+
+
+@numba.njit(cache=True)
+def _nacelle(mach, p_inf, t_inf, alpha, dtf, dta, spill, mach1, p1, t1, p, acc):
+    """Section 4: nacelle bottom (cowl outer surface), fore part to the CG and aft part to the exit.
+
+    Returns ``(acc, p_nf, t_nf, p_na, t_na, status)``.
+    """
+    fx, fz, my, n_f, n_a, shear = acc
+    gam = p[P.GAMMA]
+    x_cg = p[P.X_CG]
+    z_cg = p[P.Z_CG]
+    l_f = p[P.L_F]
+    phi_lf = -p[P.TAU1L] - dtf
+    z_cowl = p[P.Z_RAMP] - p[P.H_I]
+    x_exit = p[P.X_EXIT]
+    phi_nf = -dtf
+    phi_na = dta
+    if spill:  # region-1 flow turns round the lip onto the nacelle
+        m_nf, p_nf, t_nf, st = turn_kernel(mach1, p1, t1, phi_lf - phi_nf, gam)
+        if st != OK:
+            return acc, np.nan, np.nan, np.nan, np.nan, st
+        m_na, p_na, t_na, st = turn_kernel(mach1, p1, t1, phi_lf - phi_na, gam)
+    else:  # free stream meets the nacelle directly
+        m_nf, p_nf, t_nf, st = turn_kernel(mach, p_inf, t_inf, alpha - phi_nf, gam)
+        if st != OK:
+            return acc, np.nan, np.nan, np.nan, np.nan, st
+        m_na, p_na, t_na, st = turn_kernel(mach, p_inf, t_inf, alpha - phi_na, gam)
+    if st != OK:
+        return acc, np.nan, np.nan, np.nan, np.nan, st
+    len_nf = x_cg - l_f
+    len_na = x_exit - x_cg
+    gx, gz = _panel_force(p_nf - p_inf, len_nf, phi_nf, True)
+    fx += gx
+    fz += gz
+    my += _moment(0.5 * (l_f + x_cg), z_cowl, gx, gz, x_cg, z_cg)
+    n_f += (p_nf - p_inf) * p[P.IPHI_NAC_F]
+    gx, gz = _panel_force(p_na - p_inf, len_na, phi_na, True)
+    fx += gx
+    fz += gz
+    my += _moment(0.5 * (x_cg + x_exit), z_cowl, gx, gz, x_cg, z_cg)
+    n_a += (p_na - p_inf) * p[P.IPHI_NAC_A]
+    acc = (fx, fz, my, n_f, n_a, shear)
+    if p[P.OPT_VISCOUS] > 0.5:
+        t_wall = p[P.T_WALL]
+        r_gas = p[P.R_GAS]
+        s_f = eckert_shear_kernel(m_nf, p_nf, t_nf, 0.0, len_nf, t_wall, gam, r_gas)
+        s_a = eckert_shear_kernel(m_na, p_na, t_na, len_nf, len_nf + len_na, t_wall, gam, r_gas)
+        acc = _add_shear(acc, s_f, phi_nf, 0.5 * (l_f + x_cg), z_cowl, p)
+        acc = _add_shear(acc, s_a, phi_na, 0.5 * (x_cg + x_exit), z_cowl, p)
+    return acc, p_nf, t_nf, p_na, t_na, OK
+
+
+@numba.njit(cache=True)
+def _fore_sections(h, v, alpha, eta_f, eta_a, p):
+    """Sections 1-4, which depend on neither delta_e nor Phi: free stream, upper surface, lower forebody,
+    inlet capture and nacelle.
+
+    Returns
+    -------
+    acc : tuple
+        (F_x, F_z, M_y, N_f, N_a, shear) of these sections.
+    free : tuple
+        (mach, p_inf, t_inf, rho_inf, a_inf, d_tau_f, d_tau_a).
+    inlet : tuple
+        (theta_bow, beta, mach1, p1, t1, spill, v1, mdot), the region-1 state feeding the engine.
+    panels : tuple
+        (p_uf, t_uf, p_ua, t_ua, p_nf, t_nf, p_na, t_na), panel states for the piston terms and diagnostics.
+    status : int
+    """
+    nan = np.nan
+    # 1. free stream
+    t_inf, p_inf, rho_inf, a_inf, _, st = us1976_kernel(h)
+    mach = v / a_inf
+    # 2. flexible panel rotations: fore panels nose up by dtf, aft panels tail up by dta (§1.3)
+    dtf = p[P.SLOPE_F] * eta_f
+    dta = p[P.SLOPE_A] * eta_a
+    free = (mach, p_inf, t_inf, rho_inf, a_inf, dtf, dta)
+    acc = _ACC0
+    inlet = (nan, nan, nan, nan, nan, False, nan, nan)
+    panels = (nan, nan, nan, nan, nan, nan, nan, nan)
+    if st != OK:
+        return acc, free, inlet, panels, st
+    acc, p_uf, t_uf, p_ua, t_ua, st = _upper_surface(mach, p_inf, t_inf, alpha, dtf, dta, p, acc)
+    if st != OK:
+        return acc, free, inlet, panels, st
+    acc, theta_bow, beta, mach1, p1, t1, st = _lower_forebody(mach, p_inf, t_inf, alpha, dtf, p, acc)
+    if st != OK:
+        return acc, free, (theta_bow, nan, nan, nan, nan, False, nan, nan), panels, st
+    spill, v1, mdot = _capture(v, rho_inf, alpha, dtf, beta, mach1, p1, t1, p)
+    inlet = (theta_bow, beta, mach1, p1, t1, spill, v1, mdot)
+    acc, p_nf, t_nf, p_na, t_na, st = _nacelle(
+        mach, p_inf, t_inf, alpha, dtf, dta, spill, mach1, p1, t1, p, acc
+    )
+    return acc, free, inlet, (p_uf, t_uf, p_ua, t_ua, p_nf, t_nf, p_na, t_na), st
+
+
+@numba.njit(cache=True)
+def _engine(mach1, p1, t1, v1, mdot, p_inf, phi, dtf, p, acc):
+    """Section 5: the scramjet and its loads on the station-1 control volume (§3.5).
+
+    Returns ``(acc, thrust, engine_fz, engine_moment, stations, status)``, stations = (mach2, p2, t2, mach3,
+    p3, t3, t03, mach_e, p_e, t_e, v_e, phi_choke); ``phi_choke`` is valid also when ``status == CHOKED``.
+    """
+    fx, fz, my, n_f, n_a, shear = acc
+    gam = p[P.GAMMA]
+    mach2, p2, t2, mach3, p3, t3, t03, mach_e, p_e, t_e, v_e, f, phi_choke, st = scramjet_kernel(
+        mach1,
+        p1,
+        t1,
+        phi,
+        p[P.AREA_D],
+        p[P.AREA_N],
+        p[P.F_ST],
+        p[P.H_F],
+        p[P.ETA_C],
+        p[P.CP],
+        gam,
+        p[P.R_GAS],
+    )
+    stations = (mach2, p2, t2, mach3, p3, t3, t03, mach_e, p_e, t_e, v_e, phi_choke)
+    if st != OK:
+        return acc, np.nan, np.nan, np.nan, stations, st
+    h_i = p[P.H_I]
+    tau1l = p[P.TAU1L]
+    ramp = tau1l + dtf
+    a1 = h_i * math.cos(tau1l)
+    z_engine = p[P.Z_RAMP] - 0.5 * h_i
+    g_in = mdot * v1 + (p1 - p_inf) * a1
+    g_out = mdot * (1.0 + f) * v_e + (p_e - p_inf) * p[P.A_E]
+    thrust = g_out - g_in * math.cos(ramp)
+    engine_fz = -g_in * math.sin(ramp) if p[P.OPT_INLET_TURNING] > 0.5 else 0.0
+    engine_moment = _moment(p[P.L_F], z_engine, g_in * math.cos(ramp), engine_fz, p[P.X_CG], p[P.Z_CG])
+    engine_moment += _moment(p[P.X_EXIT], z_engine, -g_out, 0.0, p[P.X_CG], p[P.Z_CG])
+    fz += engine_fz
+    my += engine_moment
+    n_f += engine_fz * p[P.PHI_F_INLET]
+    return (fx, fz, my, n_f, n_a, shear), thrust, engine_fz, engine_moment, stations, OK
+
+
+@numba.njit(cache=True)
+def _aftbody(p_e, p_inf, dta, p, acc):
+    """Section 6: aftbody (external nozzle), exit pressure decaying to p_inf (§2.5)."""
+    fx, fz, my, n_f, n_a, shear = acc
+    x_exit = p[P.X_EXIT]
+    phi_ab = p[P.TAU_AFT] + dta
+    l_ab = p[P.L_AFTBODY]
+    model = int(p[P.OPT_AFTBODY_MODEL])
+    f_ab, m1_ab = aftbody_pressure_integrals(p_e, p_inf, l_ab, model)
+    gx, gz = _panel_force(f_ab, 1.0, phi_ab, True)
+    fx += gx
+    fz += gz
+    s_c = m1_ab / f_ab if f_ab != 0.0 else 0.5 * l_ab
+    x, z = x_exit + s_c * math.cos(phi_ab), p[P.Z_RAMP] + s_c * math.sin(phi_ab)
+    my += _moment(x, z, gx, gz, p[P.X_CG], p[P.Z_CG])
+    for k in range(N_GAUSS):
+        n_a += aftbody_gauge_pressure(p_e, p_inf, p[P.GAUSS_S + k], model) * p[P.GAUSS_S + N_GAUSS + k]
+    return fx, fz, my, n_f, n_a, shear
+
+
+@numba.njit(cache=True)
+def _elevator_loads(mach, p_inf, t_inf, alpha, delta_e, eta_a, p):
+    """Section 7: elevator, a flat plate in the free stream, trailing edge down + (§2.3, §2.4).
+
+    Returns ``(loads, de_eff, f_el, faces, status)``: loads = (F_x, F_z, F_x, F_z, shear) of the pressure
+    and (when viscous) friction forces for :func:`_add_elevator`, the effective incidence [rad], the normal
+    force [N/m] and faces = (m_el, p_el, t_el, m_eu, p_eu, t_eu), lower and upper face states.
+    """
+    gam = p[P.GAMMA]
+    nan = np.nan
+    slope_el = p[P.SLOPE_A_ELEV] if p[P.OPT_ELEVATOR_LOCAL_SLOPE] > 0.5 else p[P.SLOPE_A]
+    de_eff = delta_e - slope_el * eta_a
+    fail = (nan, nan, nan, nan, nan)
+    m_el, p_el, t_el, st = turn_kernel(mach, p_inf, t_inf, alpha + de_eff, gam)
+    if st != OK:
+        return fail, de_eff, nan, (nan, nan, nan, nan, nan, nan), st
+    m_eu, p_eu, t_eu, st = turn_kernel(mach, p_inf, t_inf, -(alpha + de_eff), gam)
+    faces = (m_el, p_el, t_el, m_eu, p_eu, t_eu)
+    if st != OK:
+        return fail, de_eff, nan, faces, st
+    s_cs = p[P.S_CS]
+    f_el = (p_el - p_eu) * s_cs
+    gx, gz = f_el * math.sin(de_eff), f_el * math.cos(de_eff)
+    s = 0.0
+    gxv = 0.0
+    gzv = 0.0
+    if p[P.OPT_VISCOUS] > 0.5:
+        t_wall = p[P.T_WALL]
+        r_gas = p[P.R_GAS]
+        s = eckert_shear_kernel(m_el, p_el, t_el, 0.0, s_cs, t_wall, gam, r_gas)
+        s += eckert_shear_kernel(m_eu, p_eu, t_eu, 0.0, s_cs, t_wall, gam, r_gas)
+        gxv, gzv = s * math.cos(de_eff), -s * math.sin(de_eff)
+    return (gx, gz, gxv, gzv, s), de_eff, f_el, faces, OK
+
+
+@numba.njit(cache=True)
+def _add_elevator(acc, loads, p):
+    """acc plus the elevator loads of :func:`_elevator_loads` (pressure, then friction when viscous)."""
+    fx, fz, my, n_f, n_a, shear = acc
+    gx, gz, gxv, gzv, s = loads
+    x_el = p[P.X_ELEV]
+    z_el = p[P.Z_ELEV]
+    x_cg = p[P.X_CG]
+    z_cg = p[P.Z_CG]
+    fx += gx
+    fz += gz
+    my += _moment(x_el, z_el, gx, gz, x_cg, z_cg)
+    n_a += gz * p[P.PHI_A_ELEV]
+    if p[P.OPT_VISCOUS] > 0.5:
+        fx += gxv
+        fz += gzv
+        my += _moment(x_el, z_el, gxv, gzv, x_cg, z_cg)
+        shear += s
+    return fx, fz, my, n_f, n_a, shear
+
+
+@numba.njit(cache=True)
+def _piston_loads(acc, q, eta_f_dot, eta_a_dot, p_inf, panels, p1, t1, p_e, t_e, de_eff, faces, p):
+    """Section 8: local piston theory on the panels and the elevator from the rates (MODEL_NOTES §2.7)."""
+    fx, fz, my, n_f, n_a, shear = acc
+    gam = p[P.GAMMA]
+    r_gas = p[P.R_GAS]
+    x_cg = p[P.X_CG]
+    z_cg = p[P.Z_CG]
+    model = int(p[P.OPT_AFTBODY_MODEL])
+    p_uf, t_uf, p_ua, t_ua, p_nf, t_nf, p_na, t_na = panels
+    _, p_el, t_el, _, p_eu, t_eu = faces
+    panel_p = (p_uf, p_ua, p1, p_nf, p_na, 0.0)
+    panel_t = (t_uf, t_ua, t1, t_nf, t_na, 0.0)
+    for k in range(N_PISTON_PANELS * N_PISTON_GAUSS):
+        j = PISTON_START + k * PISTON_STRIDE
+        x, z, nx, nz = p[j], p[j + 1], p[j + 2], p[j + 3]
+        panel = int(p[j + 8])
+        if panel == N_PISTON_PANELS - 1:  # aftbody: local p(s), isentropic from the nozzle exit
+            pk = p_inf + aftbody_gauge_pressure(p_e, p_inf, p[j + 7], model)
+            tk = t_e * (pk / p_e) ** ((gam - 1.0) / gam)
+        else:
+            pk = panel_p[panel]
+            tk = panel_t[panel]
+        if pk <= 0.0 or tk <= 0.0:
+            continue
+        rate = eta_f_dot if p[j + 6] < 0.5 else eta_a_dot
+        vx = q * (z - z_cg)  # rigid pitch (nose up +) in x-aft/z-up axes, plus the beam's modal velocity
+        vz = -q * (x - x_cg) + p[j + 4] * rate
+        dp = _piston_pressure(pk, pk / (r_gas * tk), math.sqrt(gam * r_gas * tk), vx * nx + vz * nz, gam) - pk
+        gx, gz = -dp * p[j + 5] * nx, -dp * p[j + 5] * nz
+        fx += gx
+        fz += gz
+        my += _moment(x, z, gx, gz, x_cg, z_cg)
+        if p[j + 6] < 0.5:
+            n_f += gz * p[j + 4]
+        else:
+            n_a += gz * p[j + 4]
+    # elevator: both faces of the plate at its centre, moving with the aft beam
+    x, z = p[P.X_ELEV], p[P.Z_ELEV]
+    vx = q * (z - z_cg)
+    vz = -q * (x - x_cg) + p[P.PHI_A_ELEV] * eta_a_dot
+    ux, uz = math.sin(de_eff), math.cos(de_eff)  # upper-face outward normal
+    v_up = vx * ux + vz * uz
+    dpl = _piston_pressure(p_el, p_el / (r_gas * t_el), math.sqrt(gam * r_gas * t_el), -v_up, gam) - p_el
+    dpu = 0.0
+    if p_eu > 0.0:
+        dpu = _piston_pressure(p_eu, p_eu / (r_gas * t_eu), math.sqrt(gam * r_gas * t_eu), v_up, gam) - p_eu
+    df = (dpl - dpu) * p[P.S_CS]
+    gx, gz = df * ux, df * uz
+    fx += gx
+    fz += gz
+    my += _moment(x, z, gx, gz, x_cg, z_cg)
+    n_a += gz * p[P.PHI_A_ELEV]
+    return fx, fz, my, n_f, n_a, shear
+
+
+@numba.njit(cache=True)
+def _wind_axes(acc, ca, sa):
+    """Section 9: (lift, drag) from (F_x, F_z); D along (cos a, sin a), L along (-sin a, cos a)."""
+    fx = acc[0]
+    fz = acc[1]
+    return -fx * sa + fz * ca, fx * ca + fz * sa
+
+
 @numba.njit(cache=True)
 def forces_rates_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, q, eta_f_dot, eta_a_dot, p, diag):
     """Forces, moment and generalised forces at one state (compiled; never raises).
@@ -159,274 +561,51 @@ def forces_rates_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, q, eta_f_dot, e
         [N/m], [N/m], [N m/m], [N/m], generalised forces [N/m per unit mode amplitude].
     status : int
         ``OK`` or the first failing relation's status (``DETACHED``, ``CHOKED``, altitude range, ...).
+
+    Notes
+    -----
+    The sum of the sections of MODEL_NOTES §7: 1-4 (free stream, upper surface, lower forebody, capture,
+    nacelle: :func:`_fore_sections`), 5 engine, 6 aftbody, 7 elevator, 8 optional piston theory, 9 wind
+    axes.
     """
     nan = np.nan
-    if not (
-        math.isfinite(h) and math.isfinite(v) and math.isfinite(alpha) and math.isfinite(eta_f)
-        and math.isfinite(eta_a) and math.isfinite(delta_e) and math.isfinite(phi)
-    ):  # fmt: skip
-        return nan, nan, nan, nan, nan, nan, NONFINITE
-    if phi < 0.0 or v <= 0.0:
-        return nan, nan, nan, nan, nan, nan, BELOW_RANGE
-    gam = p[P.GAMMA]
-    r_gas = p[P.R_GAS]
-    x_cg = p[P.X_CG]
-    z_cg = p[P.Z_CG]
+    st = _input_status(h, v, alpha, eta_f, eta_a, delta_e, phi)
+    if st != OK:
+        return nan, nan, nan, nan, nan, nan, st
     write = diag.size > 0
-
-    # 1. free stream
-    t_inf, p_inf, rho_inf, a_inf, _, st = us1976_kernel(h)
+    acc, free, inlet, panels, st = _fore_sections(h, v, alpha, eta_f, eta_a, p)
     if st != OK:
         return nan, nan, nan, nan, nan, nan, st
-    mach = v / a_inf
-
-    # 2. flexible panel rotations: fore panels nose up by dtf, aft panels tail up by dta (§1.3)
-    dtf = p[P.SLOPE_F] * eta_f
-    dta = p[P.SLOPE_A] * eta_a
-
-    fx = 0.0  # non-thrust force and moment accumulators
-    fz = 0.0
-    my = 0.0
-    n_f = 0.0
-    n_a = 0.0
-    viscous = p[P.OPT_VISCOUS] > 0.5
-    t_wall = p[P.T_WALL]
-    shear_total = 0.0
-
-    # 3a. upper surface, fore (nose -> CG) and aft (CG -> TE) parts
-    tau1u = p[P.TAU1U]
-    len_uf = x_cg / math.cos(tau1u)
-    len_ua = (p[P.L_TOTAL] - x_cg) / math.cos(tau1u)
-    phi_uf = tau1u - dtf
-    m_uf, p_uf, t_uf, st = turn_kernel(mach, p_inf, t_inf, phi_uf - alpha, gam)
-    if st != OK:
-        return nan, nan, nan, nan, nan, nan, st
-    phi_ua = tau1u + dta
-    m_ua, p_ua, t_ua, st = turn_kernel(mach, p_inf, t_inf, phi_ua - alpha, gam)
-    if st != OK:
-        return nan, nan, nan, nan, nan, nan, st
-    gx, gz = _panel_force(p_uf - p_inf, len_uf, phi_uf, False)
-    fx += gx
-    fz += gz
-    my += _moment(0.5 * x_cg, 0.5 * x_cg * math.tan(tau1u), gx, gz, x_cg, z_cg)
-    n_f -= (p_uf - p_inf) * p[P.IPHI_UPPER_F]  # upper surface: upward load per unit x is -p_g
-    gx, gz = _panel_force(p_ua - p_inf, len_ua, phi_ua, False)
-    fx += gx
-    fz += gz
-    xm = 0.5 * (x_cg + p[P.L_TOTAL])
-    my += _moment(xm, xm * math.tan(tau1u), gx, gz, x_cg, z_cg)
-    n_a -= (p_ua - p_inf) * p[P.IPHI_UPPER_A]
-    if viscous:
-        s_a = eckert_shear_kernel(m_ua, p_ua, t_ua, len_uf, len_uf + len_ua, t_wall, gam, r_gas)
-        s_f = eckert_shear_kernel(m_uf, p_uf, t_uf, 0.0, len_uf, t_wall, gam, r_gas)
-        for s, ph, xc in ((s_f, phi_uf, 0.5 * x_cg), (s_a, phi_ua, xm)):
-            gx, gz = s * math.cos(ph), s * math.sin(ph)
-            fx += gx
-            fz += gz
-            my += _moment(xc, xc * math.tan(tau1u), gx, gz, x_cg, z_cg)
-            shear_total += s
-
-    # 3b. lower forebody: bow shock -> region 1 (flow parallel to the deflected ramp)
-    tau1l = p[P.TAU1L]
-    l_f = p[P.L_F]
-    phi_lf = -tau1l - dtf
-    theta_bow = alpha - phi_lf
-    if theta_bow > 0.0:
-        beta, pr1, _, tr1, mach1, _, st = oblique_shock_kernel(mach, theta_bow, gam)
-        p1 = p_inf * pr1
-        t1 = t_inf * tr1
-    else:  # the ramp expands the flow (alpha < -tau1l): region 1 behind a fan led by the Mach line
-        beta = math.asin(1.0 / mach) if mach >= 1.0 else nan
-        mach1, p1, t1, st = turn_kernel(mach, p_inf, t_inf, theta_bow, gam)
-    if st != OK:
-        return nan, nan, nan, nan, nan, nan, st
-    len_lf = l_f / math.cos(tau1l)
-    gx, gz = _panel_force(p1 - p_inf, len_lf, phi_lf, True)
-    fx += gx
-    fz += gz
-    my += _moment(0.5 * l_f, 0.5 * p[P.Z_RAMP], gx, gz, x_cg, z_cg)
-    n_f += (p1 - p_inf) * p[P.IPHI_LOWER_F]
-    if viscous:
-        s = eckert_shear_kernel(mach1, p1, t1, 0.0, len_lf, t_wall, gam, r_gas)
-        gx, gz = s * math.cos(phi_lf), s * math.sin(phi_lf)
-        fx += gx
-        fz += gz
-        my += _moment(0.5 * l_f, 0.5 * p[P.Z_RAMP], gx, gz, x_cg, z_cg)
-        shear_total += s
-
-    # 4. capture: shock outside the cowl lip -> spillage (§2.3)
-    v1 = mach1 * math.sqrt(gam * r_gas * t1)
-    rho1 = p1 / (r_gas * t1)
-    h_i = p[P.H_I]
-    spill = beta - alpha >= p[P.LIP_ANGLE] + dtf
-    if spill:
-        mdot = rho1 * v1 * h_i * math.cos(tau1l)
-    else:
-        mdot = rho_inf * v * p[P.R_LIP] * math.sin(p[P.LIP_ANGLE] + alpha + dtf)
-
-    # nacelle bottom (cowl outer surface), fore part to the CG and aft part to the exit
-    z_cowl = p[P.Z_RAMP] - h_i
-    x_exit = p[P.X_EXIT]
-    phi_nf = -dtf
-    phi_na = dta
-    if spill:  # region-1 flow turns round the lip onto the nacelle
-        m_nf, p_nf, t_nf, st = turn_kernel(mach1, p1, t1, phi_lf - phi_nf, gam)
-        if st != OK:
-            return nan, nan, nan, nan, nan, nan, st
-        m_na, p_na, t_na, st = turn_kernel(mach1, p1, t1, phi_lf - phi_na, gam)
-    else:  # free stream meets the nacelle directly
-        m_nf, p_nf, t_nf, st = turn_kernel(mach, p_inf, t_inf, alpha - phi_nf, gam)
-        if st != OK:
-            return nan, nan, nan, nan, nan, nan, st
-        m_na, p_na, t_na, st = turn_kernel(mach, p_inf, t_inf, alpha - phi_na, gam)
-    if st != OK:
-        return nan, nan, nan, nan, nan, nan, st
-    len_nf = x_cg - l_f
-    len_na = x_exit - x_cg
-    gx, gz = _panel_force(p_nf - p_inf, len_nf, phi_nf, True)
-    fx += gx
-    fz += gz
-    my += _moment(0.5 * (l_f + x_cg), z_cowl, gx, gz, x_cg, z_cg)
-    n_f += (p_nf - p_inf) * p[P.IPHI_NAC_F]
-    gx, gz = _panel_force(p_na - p_inf, len_na, phi_na, True)
-    fx += gx
-    fz += gz
-    my += _moment(0.5 * (x_cg + x_exit), z_cowl, gx, gz, x_cg, z_cg)
-    n_a += (p_na - p_inf) * p[P.IPHI_NAC_A]
-    if viscous:
-        s_f = eckert_shear_kernel(m_nf, p_nf, t_nf, 0.0, len_nf, t_wall, gam, r_gas)
-        s_a = eckert_shear_kernel(m_na, p_na, t_na, len_nf, len_nf + len_na, t_wall, gam, r_gas)
-        for s, ph, xc in ((s_f, phi_nf, 0.5 * (l_f + x_cg)), (s_a, phi_na, 0.5 * (x_cg + x_exit))):
-            gx, gz = s * math.cos(ph), s * math.sin(ph)
-            fx += gx
-            fz += gz
-            my += _moment(xc, z_cowl, gx, gz, x_cg, z_cg)
-            shear_total += s
-
-    # 5. engine, station-1 control volume (§3.5)
-    mach2, p2, t2, mach3, p3, t3, t03, mach_e, p_e, t_e, v_e, f, phi_choke, st_engine = scramjet_kernel(
-        mach1, p1, t1, phi, p[P.AREA_D], p[P.AREA_N], p[P.F_ST], p[P.H_F], p[P.ETA_C], p[P.CP], gam, r_gas
+    mach, p_inf, t_inf, rho_inf, a_inf, dtf, dta = free
+    theta_bow, beta, mach1, p1, t1, spill, v1, mdot = inlet
+    acc, thrust, engine_fz, engine_moment, stations, st = _engine(
+        mach1, p1, t1, v1, mdot, p_inf, phi, dtf, p, acc
     )
+    mach2, p2, t2, mach3, p3, t3, t03, mach_e, p_e, t_e, v_e, phi_choke = stations
     if write:
         diag[D.PHI_CHOKE] = phi_choke
         diag[D.CHOKE_MARGIN] = phi_choke - phi
-    if st_engine != OK:
-        return nan, nan, nan, nan, nan, nan, st_engine
-    ramp = tau1l + dtf
-    a1 = h_i * math.cos(tau1l)
-    z_engine = p[P.Z_RAMP] - 0.5 * h_i
-    g_in = mdot * v1 + (p1 - p_inf) * a1
-    g_out = mdot * (1.0 + f) * v_e + (p_e - p_inf) * p[P.A_E]
-    thrust = g_out - g_in * math.cos(ramp)
-    engine_fz = -g_in * math.sin(ramp) if p[P.OPT_INLET_TURNING] > 0.5 else 0.0
-    engine_moment = _moment(l_f, z_engine, g_in * math.cos(ramp), engine_fz, x_cg, z_cg)
-    engine_moment += _moment(x_exit, z_engine, -g_out, 0.0, x_cg, z_cg)
-    fz += engine_fz
-    my += engine_moment
-    n_f += engine_fz * p[P.PHI_F_INLET]
-
-    # 6. aftbody (external nozzle): exit pressure decaying to p_inf
-    phi_ab = p[P.TAU_AFT] + dta
-    l_ab = p[P.L_AFTBODY]
-    model = int(p[P.OPT_AFTBODY_MODEL])
-    f_ab, m1_ab = aftbody_pressure_integrals(p_e, p_inf, l_ab, model)
-    gx, gz = _panel_force(f_ab, 1.0, phi_ab, True)
-    fx += gx
-    fz += gz
-    s_c = m1_ab / f_ab if f_ab != 0.0 else 0.5 * l_ab
-    my += _moment(x_exit + s_c * math.cos(phi_ab), p[P.Z_RAMP] + s_c * math.sin(phi_ab), gx, gz, x_cg, z_cg)
-    for k in range(N_GAUSS):
-        n_a += aftbody_gauge_pressure(p_e, p_inf, p[P.GAUSS_S + k], model) * p[P.GAUSS_S + N_GAUSS + k]
-
-    # 7. elevator: flat plate in the free stream, trailing edge down + (§2.3, §2.4)
-    slope_el = p[P.SLOPE_A_ELEV] if p[P.OPT_ELEVATOR_LOCAL_SLOPE] > 0.5 else p[P.SLOPE_A]
-    de_eff = delta_e - slope_el * eta_a
-    m_el, p_el, t_el, st = turn_kernel(mach, p_inf, t_inf, alpha + de_eff, gam)
     if st != OK:
         return nan, nan, nan, nan, nan, nan, st
-    m_eu, p_eu, t_eu, st = turn_kernel(mach, p_inf, t_inf, -(alpha + de_eff), gam)
+    acc = _aftbody(p_e, p_inf, dta, p, acc)
+    loads, de_eff, f_el, faces, st = _elevator_loads(mach, p_inf, t_inf, alpha, delta_e, eta_a, p)
     if st != OK:
         return nan, nan, nan, nan, nan, nan, st
-    s_cs = p[P.S_CS]
-    f_el = (p_el - p_eu) * s_cs
-    gx, gz = f_el * math.sin(de_eff), f_el * math.cos(de_eff)
-    fx += gx
-    fz += gz
-    my += _moment(p[P.X_ELEV], p[P.Z_ELEV], gx, gz, x_cg, z_cg)
-    n_a += gz * p[P.PHI_A_ELEV]
-    if viscous:
-        s = eckert_shear_kernel(m_el, p_el, t_el, 0.0, s_cs, t_wall, gam, r_gas)
-        s += eckert_shear_kernel(m_eu, p_eu, t_eu, 0.0, s_cs, t_wall, gam, r_gas)
-        gx, gz = s * math.cos(de_eff), -s * math.sin(de_eff)
-        fx += gx
-        fz += gz
-        my += _moment(p[P.X_ELEV], p[P.Z_ELEV], gx, gz, x_cg, z_cg)
-        shear_total += s
-
-    # 8. optional local piston theory on the panels and the elevator (MODEL_NOTES §2.7)
+    acc = _add_elevator(acc, loads, p)
     if p[P.OPT_PISTON] > 0.5 and (q != 0.0 or eta_f_dot != 0.0 or eta_a_dot != 0.0):
-        panel_p = (p_uf, p_ua, p1, p_nf, p_na, 0.0)
-        panel_t = (t_uf, t_ua, t1, t_nf, t_na, 0.0)
-        for k in range(N_PISTON_PANELS * N_PISTON_GAUSS):
-            j = PISTON_START + k * PISTON_STRIDE
-            x, z, nx, nz = p[j], p[j + 1], p[j + 2], p[j + 3]
-            panel = int(p[j + 8])
-            if panel == N_PISTON_PANELS - 1:  # aftbody: local p(s), isentropic from the nozzle exit
-                pk = p_inf + aftbody_gauge_pressure(p_e, p_inf, p[j + 7], model)
-                tk = t_e * (pk / p_e) ** ((gam - 1.0) / gam)
-            else:
-                pk = panel_p[panel]
-                tk = panel_t[panel]
-            if pk <= 0.0 or tk <= 0.0:
-                continue
-            rate = eta_f_dot if p[j + 6] < 0.5 else eta_a_dot
-            vx = q * (z - z_cg)  # rigid pitch (nose up +) in x-aft/z-up axes, plus the beam's modal velocity
-            vz = -q * (x - x_cg) + p[j + 4] * rate
-            dp = (
-                _piston_pressure(pk, pk / (r_gas * tk), math.sqrt(gam * r_gas * tk), vx * nx + vz * nz, gam)
-                - pk
-            )
-            gx, gz = -dp * p[j + 5] * nx, -dp * p[j + 5] * nz
-            fx += gx
-            fz += gz
-            my += _moment(x, z, gx, gz, x_cg, z_cg)
-            if p[j + 6] < 0.5:
-                n_f += gz * p[j + 4]
-            else:
-                n_a += gz * p[j + 4]
-        # elevator: both faces of the plate at its centre, moving with the aft beam
-        x, z = p[P.X_ELEV], p[P.Z_ELEV]
-        vx = q * (z - z_cg)
-        vz = -q * (x - x_cg) + p[P.PHI_A_ELEV] * eta_a_dot
-        ux, uz = math.sin(de_eff), math.cos(de_eff)  # upper-face outward normal
-        v_up = vx * ux + vz * uz
-        dpl = _piston_pressure(p_el, p_el / (r_gas * t_el), math.sqrt(gam * r_gas * t_el), -v_up, gam) - p_el
-        dpu = 0.0
-        if p_eu > 0.0:
-            dpu = (
-                _piston_pressure(p_eu, p_eu / (r_gas * t_eu), math.sqrt(gam * r_gas * t_eu), v_up, gam) - p_eu
-            )
-        df = (dpl - dpu) * s_cs
-        gx, gz = df * ux, df * uz
-        fx += gx
-        fz += gz
-        my += _moment(x, z, gx, gz, x_cg, z_cg)
-        n_a += gz * p[P.PHI_A_ELEV]
-
-    # 9. wind axes: D along (cos a, sin a), L along (-sin a, cos a)
-    ca = math.cos(alpha)
-    sa = math.sin(alpha)
-    drag = fx * ca + fz * sa
-    lift = -fx * sa + fz * ca
+        acc = _piston_loads(acc, q, eta_f_dot, eta_a_dot, p_inf, panels, p1, t1, p_e, t_e, de_eff, faces, p)
+    lift, drag = _wind_axes(acc, math.cos(alpha), math.sin(alpha))
+    _, _, my, n_f, n_a, shear_total = acc
 
     if write:
-        q = 0.5 * rho_inf * v * v
+        qbar = 0.5 * rho_inf * v * v
         vals = (
-            mach, p_inf, t_inf, rho_inf, a_inf, q, dtf, dta, theta_bow, beta, mach1, p1, t1,
+            mach, p_inf, t_inf, rho_inf, a_inf, qbar, dtf, dta, theta_bow, beta, mach1, p1, t1,
             1.0 if spill else 0.0, mdot, mach2, p2, t2, mach3, p3, t3, t03,
         )  # fmt: skip
         for i in range(len(vals)):
             diag[i] = vals[i]
+        p_uf, _, p_ua, _, p_nf, _, p_na, _ = panels
         diag[D.MACH_E] = mach_e
         diag[D.P_E] = p_e
         diag[D.T_E] = t_e
@@ -435,8 +614,8 @@ def forces_rates_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, q, eta_f_dot, e
         diag[D.P_UPPER_A] = p_ua
         diag[D.P_NACELLE_F] = p_nf
         diag[D.P_NACELLE_A] = p_na
-        diag[D.P_ELEV_LOWER] = p_el
-        diag[D.P_ELEV_UPPER] = p_eu
+        diag[D.P_ELEV_LOWER] = faces[1]
+        diag[D.P_ELEV_UPPER] = faces[4]
         diag[D.ENGINE_FZ] = engine_fz
         diag[D.ENGINE_MOMENT] = engine_moment
         diag[D.ELEVATOR_FORCE] = f_el
