@@ -131,7 +131,7 @@ def _piston_pressure(p_i, rho_i, a_i, v_n, gamma):
 # --- sections of the force model ----------------------------------------------------------------------------
 # Each section adds its loads to the accumulator tuple acc = (F_x, F_z, M_y, N_f, N_a, total shear) in the
 # same order as one sequential sum, so that a composition of sections is bit-identical whichever kernel
-# composes it (forces_rates_kernel and any kernel reusing its sections).
+# composes it (forces_rates_kernel, design_forces_kernel).
 _ACC0 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
@@ -566,7 +566,7 @@ def forces_rates_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, q, eta_f_dot, e
     -----
     The sum of the sections of MODEL_NOTES §7: 1-4 (free stream, upper surface, lower forebody, capture,
     nacelle: :func:`_fore_sections`), 5 engine, 6 aftbody, 7 elevator, 8 optional piston theory, 9 wind
-    axes.
+    axes. :func:`design_forces_kernel` composes the same sections for the controller's design model.
     """
     nan = np.nan
     st = _input_status(h, v, alpha, eta_f, eta_a, delta_e, phi)
@@ -621,6 +621,131 @@ def forces_rates_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, q, eta_f_dot, e
         diag[D.ELEVATOR_FORCE] = f_el
         diag[D.VISCOUS_DRAG] = shear_total
     return lift, drag, my, thrust, n_f, n_a, OK
+
+
+DESIGN_INPUTS = ("(delta_e, phi)", "(0, phi)", "(delta_e, 0)", "(0, 0)")
+"""Rows of :func:`design_forces_kernel`'s output: the (delta_e, Phi) combination of each row."""
+DESIGN_OUTPUTS = ("lift", "drag", "moment", "thrust")
+"""Columns of :func:`design_forces_kernel`'s output."""
+
+
+@numba.njit(cache=True)
+def _design_row(out, k, st_in, st_engine, acc_engine, thrust, st_elev, loads, ca, sa, p):
+    """Row ``k`` of the design-model output from an engine branch and an elevator branch; its status."""
+    st = st_in
+    if st == OK:
+        st = st_engine
+    if st == OK:
+        st = st_elev
+    if st != OK:
+        out[k, 0] = out[k, 1] = out[k, 2] = out[k, 3] = np.nan
+        return st
+    acc = _add_elevator(acc_engine, loads, p)
+    lift, drag = _wind_axes(acc, ca, sa)
+    out[k, 0] = lift
+    out[k, 1] = drag
+    out[k, 2] = acc[2]
+    out[k, 3] = thrust
+    return OK
+
+
+@numba.njit(cache=True)
+def design_forces_kernel(h, v, alpha, delta_e, phi, q, p, out):
+    """Rigid design-model forces at (delta_e, Phi), (0, Phi), (delta_e, 0), (0, 0) (compiled; never raises).
+
+    The controller's control effectiveness is taken relative to zero input on the rigid design model
+    (paper Eq. 43, with Eq. 33): each sample needs L, D, M_y, T at the four input combinations, at
+    eta_f = eta_a = 0 and zero modal rates. This kernel evaluates them in one pass, for about the cost of
+    1.2 calls of :func:`forces_rates_kernel` instead of 4.
+
+    Parameters
+    ----------
+    h : float
+        Geometric altitude [m].
+    v : float
+        Airspeed [m/s].
+    alpha : float
+        Angle of attack [rad].
+    delta_e : float
+        Elevator deflection, trailing edge down + [rad].
+    phi : float
+        Fuel equivalence ratio [-].
+    q : float
+        Pitch rate [rad/s]; it acts only through the optional piston-theory terms.
+    p : ndarray
+        Parameter vector from :func:`pack_parameters`.
+    out : ndarray, shape (4, 4)
+        Receives row k = (lift [N/m], drag [N/m], moment [N m/m], thrust [N/m]) at the inputs
+        k = 0: (delta_e, phi), 1: (0, phi), 2: (delta_e, 0), 3: (0, 0) (:data:`DESIGN_INPUTS`); NaN in a row
+        whose evaluation fails.
+
+    Returns
+    -------
+    status : int
+        ``OK``, or the status of the first row (in row order) whose evaluation fails, which is the status
+        :func:`forces_rates_kernel` returns at that row's inputs (``CHOKED``, ``DETACHED``, ...).
+
+    Notes
+    -----
+    Row k equals ``forces_rates_kernel(h, v, alpha, 0, 0, delta_e_k, phi_k, q, 0, 0, p, ...)[:4]``, to the
+    last bit. The additivity it relies on is exact, not a linearisation: the model is a sum of sections
+    (MODEL_NOTES §7) whose flow states are computed independently from the free stream or region 1.
+    Sections 1-4 (free stream, upper surface, lower forebody and bow shock, inlet capture, nacelle) depend
+    on neither delta_e nor Phi; the engine and aftbody (sections 5-6) depend on Phi and the region-1 state
+    only; the elevator (section 7) is a flat plate in the free stream that depends on delta_e only. L and D
+    are the same rotation of (F_x, F_z) for every row, and the thrust comes from the engine alone. So
+    sections 1-4 are evaluated once, the engine + aftbody at Phi and at 0, the elevator at delta_e and at
+    0, and each row adds its branches in the order :func:`forces_rates_kernel` does (the same rounding).
+    With piston theory on and q != 0 the piston pressures depend on every panel state (and the elevator's
+    on delta_e), so the kernel then falls back to four :func:`forces_rates_kernel` calls.
+    """
+    nan = np.nan
+    if p[P.OPT_PISTON] > 0.5 and q != 0.0:
+        no_diag = np.empty(0)
+        status = OK
+        for k in range(4):
+            de_k = delta_e if k == 0 or k == 2 else 0.0
+            phi_k = phi if k < 2 else 0.0
+            lift, drag, my, thrust, _, _, st = forces_rates_kernel(
+                h, v, alpha, 0.0, 0.0, de_k, phi_k, q, 0.0, 0.0, p, no_diag
+            )
+            out[k, 0] = lift
+            out[k, 1] = drag
+            out[k, 2] = my
+            out[k, 3] = thrust
+            if status == OK:
+                status = st
+        return status
+    st_in0 = _input_status(h, v, alpha, 0.0, 0.0, delta_e, phi)
+    st_in1 = _input_status(h, v, alpha, 0.0, 0.0, 0.0, phi)
+    st_in2 = _input_status(h, v, alpha, 0.0, 0.0, delta_e, 0.0)
+    st_in3 = _input_status(h, v, alpha, 0.0, 0.0, 0.0, 0.0)
+    if st_in3 != OK:  # h, V or alpha invalid: every row fails at its inputs
+        out[:, :] = nan
+        return st_in0
+    acc, free, inlet, _, st = _fore_sections(h, v, alpha, 0.0, 0.0, p)
+    if st != OK:
+        out[:, :] = nan
+        return st_in0 if st_in0 != OK else st  # row 0 fails first: at its inputs or in sections 1-4
+    mach, p_inf, t_inf, _, _, dtf, dta = free
+    _, _, mach1, p1, t1, _, v1, mdot = inlet
+    # engine + aftbody at Phi and at 0
+    acc_phi, thrust_phi, _, _, stations, st_phi = _engine(mach1, p1, t1, v1, mdot, p_inf, phi, dtf, p, acc)
+    if st_phi == OK:
+        acc_phi = _aftbody(stations[8], p_inf, dta, p, acc_phi)
+    acc_0, thrust_0, _, _, stations, st_0 = _engine(mach1, p1, t1, v1, mdot, p_inf, 0.0, dtf, p, acc)
+    if st_0 == OK:
+        acc_0 = _aftbody(stations[8], p_inf, dta, p, acc_0)
+    # elevator at delta_e and at 0
+    loads_de, _, _, _, st_de = _elevator_loads(mach, p_inf, t_inf, alpha, delta_e, 0.0, p)
+    loads_z, _, _, _, st_z = _elevator_loads(mach, p_inf, t_inf, alpha, 0.0, 0.0, p)
+    ca = math.cos(alpha)
+    sa = math.sin(alpha)
+    s0 = _design_row(out, 0, st_in0, st_phi, acc_phi, thrust_phi, st_de, loads_de, ca, sa, p)
+    s1 = _design_row(out, 1, st_in1, st_phi, acc_phi, thrust_phi, st_z, loads_z, ca, sa, p)
+    s2 = _design_row(out, 2, st_in2, st_0, acc_0, thrust_0, st_de, loads_de, ca, sa, p)
+    s3 = _design_row(out, 3, st_in3, st_0, acc_0, thrust_0, st_z, loads_z, ca, sa, p)
+    return s0 if s0 != OK else s1 if s1 != OK else s2 if s2 != OK else s3
 
 
 @dataclass(frozen=True)
