@@ -252,3 +252,13 @@ def test_piston_modal_damping_matches_first_order_quadrature():
         piston.evaluate(*RIGID_TRIM, eta_f_dot=eps).N_f - piston.evaluate(*RIGID_TRIM, eta_f_dot=-eps).N_f
     ) / (2 * eps)
     assert slope == pytest.approx(expected, rel=2e-3)
+
+
+def test_piston_theory_on_an_elevator_face_expanded_to_vacuum():
+    # delta_e = -40 deg at M 8 turns the lower face beyond nu_max - nu(8) = 32.8 deg: p = T = 0 there, no load
+    piston = ForceModel(options=ForceOptions(piston_theory=True))
+    state = (26_000.0, V8, 0.0, 0.0, 0.0, -40.0 * D2R, 0.2)
+    assert diag(piston, *state)["P_ELEV_LOWER"] == 0.0
+    f = piston.evaluate(*state, q=0.01)
+    assert all(math.isfinite(x) for x in (f.lift, f.drag, f.moment, f.thrust, f.N_f, f.N_a))
+    assert f.moment < piston.evaluate(*state).moment  # pitch damping from the other panels remains

@@ -509,7 +509,9 @@ def _piston_loads(acc, q, eta_f_dot, eta_a_dot, p_inf, panels, p1, t1, p_e, t_e,
     vz = -q * (x - x_cg) + p[P.PHI_A_ELEV] * eta_a_dot
     ux, uz = math.sin(de_eff), math.cos(de_eff)  # upper-face outward normal
     v_up = vx * ux + vz * uz
-    dpl = _piston_pressure(p_el, p_el / (r_gas * t_el), math.sqrt(gam * r_gas * t_el), -v_up, gam) - p_el
+    dpl = 0.0  # a face expanded to vacuum (p = T = 0) carries no piston load
+    if p_el > 0.0:
+        dpl = _piston_pressure(p_el, p_el / (r_gas * t_el), math.sqrt(gam * r_gas * t_el), -v_up, gam) - p_el
     dpu = 0.0
     if p_eu > 0.0:
         dpu = _piston_pressure(p_eu, p_eu / (r_gas * t_eu), math.sqrt(gam * r_gas * t_eu), v_up, gam) - p_eu
