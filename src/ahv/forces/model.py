@@ -38,7 +38,8 @@ from ahv.forces.geometry import vehicle_geometry
 from ahv.forces.panels import (
     aftbody_gauge_pressure,
     aftbody_pressure_integrals,
-    eckert_shear_kernel,
+    eckert_length_factor,
+    eckert_shear_scale_kernel,
     turn_kernel,
 )
 from ahv.forces.scramjet import scramjet_kernel
@@ -64,6 +65,8 @@ P = IntEnum(
         # options
         "OPT_INLET_TURNING", "OPT_AFTBODY_MODEL", "OPT_VISCOUS", "T_WALL", "OPT_ELEVATOR_LOCAL_SLOPE",
         "OPT_PISTON",
+        # Eckert length factors s1^0.8 - s0^0.8 [m^0.8]: upper fore/aft, ramp, nacelle fore/aft, elevator
+        "ECK_UF", "ECK_UA", "ECK_LF", "ECK_NF", "ECK_NA", "ECK_EL",
         # aftbody Gauss nodes: s/l_a and weight * phi_a * dx (N_GAUSS each)
         "GAUSS_S",
     ],
@@ -174,9 +177,13 @@ def _upper_surface(mach, p_inf, t_inf, alpha, dtf, dta, p, acc):
     if st != OK:
         return acc, np.nan, np.nan, np.nan, np.nan, st
     phi_ua = tau1u + dta
-    m_ua, p_ua, t_ua, st = turn_kernel(mach, p_inf, t_inf, phi_ua - alpha, gam)
-    if st != OK:
-        return acc, np.nan, np.nan, np.nan, np.nan, st
+    same = phi_ua == phi_uf  # rigid (dtf = dta = 0): one turn for both panels
+    if same:
+        m_ua, p_ua, t_ua = m_uf, p_uf, t_uf
+    else:
+        m_ua, p_ua, t_ua, st = turn_kernel(mach, p_inf, t_inf, phi_ua - alpha, gam)
+        if st != OK:
+            return acc, np.nan, np.nan, np.nan, np.nan, st
     gx, gz = _panel_force(p_uf - p_inf, len_uf, phi_uf, False)
     fx += gx
     fz += gz
@@ -192,8 +199,10 @@ def _upper_surface(mach, p_inf, t_inf, alpha, dtf, dta, p, acc):
     if p[P.OPT_VISCOUS] > 0.5:
         t_wall = p[P.T_WALL]
         r_gas = p[P.R_GAS]
-        s_a = eckert_shear_kernel(m_ua, p_ua, t_ua, len_uf, len_uf + len_ua, t_wall, gam, r_gas)
-        s_f = eckert_shear_kernel(m_uf, p_uf, t_uf, 0.0, len_uf, t_wall, gam, r_gas)
+        c_f = eckert_shear_scale_kernel(m_uf, p_uf, t_uf, t_wall, gam, r_gas)
+        c_a = c_f if same else eckert_shear_scale_kernel(m_ua, p_ua, t_ua, t_wall, gam, r_gas)
+        s_f = c_f * p[P.ECK_UF]
+        s_a = c_a * p[P.ECK_UA]
         acc = _add_shear(acc, s_f, phi_uf, 0.5 * x_cg, 0.5 * x_cg * math.tan(tau1u), p)
         acc = _add_shear(acc, s_a, phi_ua, xm, xm * math.tan(tau1u), p)
     return acc, p_uf, t_uf, p_ua, t_ua, OK
@@ -229,7 +238,7 @@ def _lower_forebody(mach, p_inf, t_inf, alpha, dtf, p, acc):
     n_f += (p1 - p_inf) * p[P.IPHI_LOWER_F]
     acc = (fx, fz, my, n_f, n_a, shear)
     if p[P.OPT_VISCOUS] > 0.5:
-        s = eckert_shear_kernel(mach1, p1, t1, 0.0, len_lf, p[P.T_WALL], gam, p[P.R_GAS])
+        s = eckert_shear_scale_kernel(mach1, p1, t1, p[P.T_WALL], gam, p[P.R_GAS]) * p[P.ECK_LF]
         acc = _add_shear(acc, s, phi_lf, 0.5 * l_f, 0.5 * p[P.Z_RAMP], p)
     return acc, theta_bow, beta, mach1, p1, t1, OK
 
@@ -269,17 +278,19 @@ def _nacelle(mach, p_inf, t_inf, alpha, dtf, dta, spill, mach1, p1, t1, p, acc):
     phi_nf = -dtf
     phi_na = dta
     if spill:  # region-1 flow turns round the lip onto the nacelle
-        m_nf, p_nf, t_nf, st = turn_kernel(mach1, p1, t1, phi_lf - phi_nf, gam)
-        if st != OK:
-            return acc, np.nan, np.nan, np.nan, np.nan, st
-        m_na, p_na, t_na, st = turn_kernel(mach1, p1, t1, phi_lf - phi_na, gam)
+        m_up, p_up, t_up, psi = mach1, p1, t1, phi_lf
     else:  # free stream meets the nacelle directly
-        m_nf, p_nf, t_nf, st = turn_kernel(mach, p_inf, t_inf, alpha - phi_nf, gam)
-        if st != OK:
-            return acc, np.nan, np.nan, np.nan, np.nan, st
-        m_na, p_na, t_na, st = turn_kernel(mach, p_inf, t_inf, alpha - phi_na, gam)
+        m_up, p_up, t_up, psi = mach, p_inf, t_inf, alpha
+    m_nf, p_nf, t_nf, st = turn_kernel(m_up, p_up, t_up, psi - phi_nf, gam)
     if st != OK:
         return acc, np.nan, np.nan, np.nan, np.nan, st
+    same = psi - phi_na == psi - phi_nf  # rigid (dtf = dta = 0): one turn for both panels
+    if same:
+        m_na, p_na, t_na = m_nf, p_nf, t_nf
+    else:
+        m_na, p_na, t_na, st = turn_kernel(m_up, p_up, t_up, psi - phi_na, gam)
+        if st != OK:
+            return acc, np.nan, np.nan, np.nan, np.nan, st
     len_nf = x_cg - l_f
     len_na = x_exit - x_cg
     gx, gz = _panel_force(p_nf - p_inf, len_nf, phi_nf, True)
@@ -296,8 +307,10 @@ def _nacelle(mach, p_inf, t_inf, alpha, dtf, dta, spill, mach1, p1, t1, p, acc):
     if p[P.OPT_VISCOUS] > 0.5:
         t_wall = p[P.T_WALL]
         r_gas = p[P.R_GAS]
-        s_f = eckert_shear_kernel(m_nf, p_nf, t_nf, 0.0, len_nf, t_wall, gam, r_gas)
-        s_a = eckert_shear_kernel(m_na, p_na, t_na, len_nf, len_nf + len_na, t_wall, gam, r_gas)
+        c_f = eckert_shear_scale_kernel(m_nf, p_nf, t_nf, t_wall, gam, r_gas)
+        c_a = c_f if same else eckert_shear_scale_kernel(m_na, p_na, t_na, t_wall, gam, r_gas)
+        s_f = c_f * p[P.ECK_NF]
+        s_a = c_a * p[P.ECK_NA]
         acc = _add_shear(acc, s_f, phi_nf, 0.5 * (l_f + x_cg), z_cowl, p)
         acc = _add_shear(acc, s_a, phi_na, 0.5 * (x_cg + x_exit), z_cowl, p)
     return acc, p_nf, t_nf, p_na, t_na, OK
@@ -439,8 +452,8 @@ def _elevator_loads(mach, p_inf, t_inf, alpha, delta_e, eta_a, p):
     if p[P.OPT_VISCOUS] > 0.5:
         t_wall = p[P.T_WALL]
         r_gas = p[P.R_GAS]
-        s = eckert_shear_kernel(m_el, p_el, t_el, 0.0, s_cs, t_wall, gam, r_gas)
-        s += eckert_shear_kernel(m_eu, p_eu, t_eu, 0.0, s_cs, t_wall, gam, r_gas)
+        s = eckert_shear_scale_kernel(m_el, p_el, t_el, t_wall, gam, r_gas) * p[P.ECK_EL]
+        s += eckert_shear_scale_kernel(m_eu, p_eu, t_eu, t_wall, gam, r_gas) * p[P.ECK_EL]
         gxv, gzv = s * math.cos(de_eff), -s * math.sin(de_eff)
     return (gx, gz, gxv, gzv, s), de_eff, f_el, faces, OK
 
@@ -854,6 +867,17 @@ def pack_parameters(vehicle: Vehicle | None = None, options: ForceOptions | None
     p[P.T_WALL] = options.wall_temperature
     p[P.OPT_ELEVATOR_LOCAL_SLOPE] = float(options.elevator_local_slope)
     p[P.OPT_PISTON] = float(options.piston_theory)
+    # panel running lengths as the kernel's panels have them (fore and aft parts continue one boundary layer)
+    len_uf = float(p[P.X_CG]) / math.cos(float(p[P.TAU1U]))
+    len_ua = (float(p[P.L_TOTAL]) - float(p[P.X_CG])) / math.cos(float(p[P.TAU1U]))
+    len_nf = float(p[P.X_CG]) - float(p[P.L_F])
+    len_na = float(p[P.X_EXIT]) - float(p[P.X_CG])
+    p[P.ECK_UF] = eckert_length_factor(0.0, len_uf)
+    p[P.ECK_UA] = eckert_length_factor(len_uf, len_uf + len_ua)
+    p[P.ECK_LF] = eckert_length_factor(0.0, float(p[P.L_F]) / math.cos(float(p[P.TAU1L])))
+    p[P.ECK_NF] = eckert_length_factor(0.0, len_nf)
+    p[P.ECK_NA] = eckert_length_factor(len_nf, len_nf + len_na)
+    p[P.ECK_EL] = eckert_length_factor(0.0, float(p[P.S_CS]))
     p[PISTON_START:] = _piston_nodes(g, fore, aft).ravel()
     return p
 

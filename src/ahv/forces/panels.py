@@ -104,6 +104,23 @@ def eckert_shear_kernel(mach, p, t, s0, s1, t_wall, gamma, r_gas):
     float
         Shear force per unit span [N/m], along the panel tangent in the flow direction; 0 for vacuum.
     """
+    return eckert_shear_scale_kernel(mach, p, t, t_wall, gamma, r_gas) * eckert_length_factor(s0, s1)
+
+
+@numba.njit(cache=True)
+def eckert_length_factor(s0, s1):
+    """s1^0.8 - s0^0.8 [m^0.8]: the length dependence of :func:`eckert_shear_kernel` (a geometry constant)."""
+    return s1**0.8 - s0**0.8
+
+
+@numba.njit(cache=True)
+def eckert_shear_scale_kernel(mach, p, t, t_wall, gamma, r_gas):
+    """Friction force of :func:`eckert_shear_kernel` per unit length factor (s1^0.8 - s0^0.8).
+
+    F / (s1^0.8 - s0^0.8) = 0.5 rho* u_e^2 * 0.074 (rho* u_e/mu*)^-0.2 [N/m per m^0.8] depends on the edge
+    state only, so the force kernel takes the length factors from the parameter vector and evaluates this
+    once for panels that share a state (MODEL_NOTES §2.6). 0 for vacuum.
+    """
     if p <= 0.0 or t <= 0.0 or not math.isfinite(mach):
         return 0.0
     t_star = t * (1.0 + 0.032 * mach * mach + 0.58 * (t_wall / t - 1.0))
@@ -111,4 +128,4 @@ def eckert_shear_kernel(mach, p, t, s0, s1, t_wall, gamma, r_gas):
     mu_star = 1.458e-6 * t_star**1.5 / (t_star + 110.4)
     u = mach * math.sqrt(gamma * r_gas * t)
     unit_re = rho_star * u / mu_star
-    return 0.5 * rho_star * u * u * 0.074 * unit_re**-0.2 * (s1**0.8 - s0**0.8)
+    return 0.5 * rho_star * u * u * 0.074 * unit_re**-0.2
