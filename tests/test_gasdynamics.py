@@ -317,6 +317,20 @@ def test_prandtl_meyer_expansion_vs_mpmath():
     assert gd.prandtl_meyer_expansion(3.0, 0.0) == (3.0, 1.0, 1.0)
 
 
+def test_expansion_from_a_shared_nu_is_the_expansion_kernel_bit_for_bit():
+    # The force model computes nu(M1) once per upstream state and passes it to its turns.
+    numax = gd.max_prandtl_meyer()
+    for m in (1.0, 1 + 1e-6, 1.2, 2.0, 5.0, 8.0, 20.0):
+        nu1, status = gd.prandtl_meyer_kernel(m, G)
+        assert status == errors.OK
+        for d in (0.0, 1e-8, 1e-3, 0.05, 0.5 * (numax - nu1), numax - nu1, 1.0):
+            got = gd.prandtl_meyer_expansion_from_nu_kernel(m, nu1, d, G)
+            np.testing.assert_equal(got, gd.prandtl_meyer_expansion_kernel(m, d, G), f"M1={m} dtheta={d}")
+    for bad in ((0.5, 0.0, 0.1), (2.0, 0.4, -0.1), (math.nan, 0.4, 0.1), (2.0, 0.4, math.inf)):
+        got = gd.prandtl_meyer_expansion_from_nu_kernel(*bad, G)
+        assert got[-1] == gd.prandtl_meyer_expansion_kernel(bad[0], bad[2], G)[-1] != errors.OK
+
+
 def test_isentropic_vs_mpmath():
     # Oracle: Anderson eqs. 3.28-3.31 at 40 digits.
     for m in [0.0, 1e-8, 0.1, 0.5, 0.9, *MACHS_WIDE[:17]]:

@@ -67,6 +67,7 @@ __all__ = [
     "oblique_shock_kernel",
     "prandtl_meyer",
     "prandtl_meyer_expansion",
+    "prandtl_meyer_expansion_from_nu_kernel",
     "prandtl_meyer_expansion_kernel",
     "prandtl_meyer_kernel",
     "rayleigh",
@@ -581,8 +582,36 @@ def prandtl_meyer_expansion_kernel(mach1, dtheta, gamma):
     if dtheta == 0.0:
         return mach1, 1.0, 1.0, OK
     k = math.sqrt((gamma - 1.0) / (gamma + 1.0))
+    return _expand_from_nu(mach1, _nu_of_z(math.sqrt((mach1 - 1.0) * (mach1 + 1.0)), k), dtheta, gamma, k)
+
+
+@numba.njit(cache=True)
+def prandtl_meyer_expansion_from_nu_kernel(mach1, nu1, dtheta, gamma):
+    """:func:`prandtl_meyer_expansion_kernel` with the upstream angle nu1 = nu(mach1) [rad] given.
+
+    Several turns of one upstream state (the panels of a force model) share nu1 instead of recomputing it;
+    with nu1 from :func:`prandtl_meyer_kernel` the results are bit-identical to
+    :func:`prandtl_meyer_expansion_kernel`. nu1 is trusted (not checked against mach1).
+    """
+    nan = _NAN
+    if not (math.isfinite(mach1) and math.isfinite(dtheta)):
+        return nan, nan, nan, NONFINITE
+    gs = _gamma_status(gamma)
+    if gs != OK:
+        return nan, nan, nan, gs
+    if mach1 < 1.0 or dtheta < 0.0:
+        return nan, nan, nan, BELOW_RANGE
+    if dtheta == 0.0:
+        return mach1, 1.0, 1.0, OK
+    return _expand_from_nu(mach1, nu1, dtheta, gamma, math.sqrt((gamma - 1.0) / (gamma + 1.0)))
+
+
+@numba.njit(cache=True)
+def _expand_from_nu(mach1, nu1, dtheta, gamma, k):
+    """Core of the Prandtl-Meyer expansion from a valid state: nu2 = nu1 + dtheta, then M2, p2/p1, T2/T1."""
+    nan = _NAN
     nu_max = _nu_max(gamma)
-    nu2 = _nu_of_z(math.sqrt((mach1 - 1.0) * (mach1 + 1.0)), k) + dtheta
+    nu2 = nu1 + dtheta
     if nu2 >= nu_max:
         return nan, nan, nan, ABOVE_RANGE
     z, status = _z_of_nu(nu2, gamma, k, nu_max)

@@ -40,11 +40,12 @@ from ahv.forces.panels import (
     aftbody_pressure_integrals,
     eckert_length_factor,
     eckert_shear_scale_kernel,
+    turn_from_nu_kernel,
     turn_kernel,
 )
 from ahv.forces.scramjet import scramjet_kernel
 from ahv.forces.structure import beam_modes
-from ahv.gasdynamics import oblique_shock_kernel
+from ahv.gasdynamics import oblique_shock_kernel, prandtl_meyer_kernel
 from ahv.vehicle import Vehicle
 
 N_GAUSS = 6
@@ -160,7 +161,7 @@ def _add_shear(acc, s, ph, x, z, p):
 
 
 @numba.njit(cache=True)
-def _upper_surface(mach, p_inf, t_inf, alpha, dtf, dta, p, acc):
+def _upper_surface(mach, nu_inf, p_inf, t_inf, alpha, dtf, dta, p, acc):
     """Section 3a: upper surface, fore (nose -> CG) and aft (CG -> TE) panels, free-stream turns (§2.3).
 
     Returns ``(acc, p_uf, t_uf, p_ua, t_ua, status)`` (panel pressures [Pa] and temperatures [K]).
@@ -173,7 +174,7 @@ def _upper_surface(mach, p_inf, t_inf, alpha, dtf, dta, p, acc):
     len_uf = x_cg / math.cos(tau1u)
     len_ua = (p[P.L_TOTAL] - x_cg) / math.cos(tau1u)
     phi_uf = tau1u - dtf
-    m_uf, p_uf, t_uf, st = turn_kernel(mach, p_inf, t_inf, phi_uf - alpha, gam)
+    m_uf, p_uf, t_uf, st = turn_from_nu_kernel(mach, nu_inf, p_inf, t_inf, phi_uf - alpha, gam)
     if st != OK:
         return acc, np.nan, np.nan, np.nan, np.nan, st
     phi_ua = tau1u + dta
@@ -181,7 +182,7 @@ def _upper_surface(mach, p_inf, t_inf, alpha, dtf, dta, p, acc):
     if same:
         m_ua, p_ua, t_ua = m_uf, p_uf, t_uf
     else:
-        m_ua, p_ua, t_ua, st = turn_kernel(mach, p_inf, t_inf, phi_ua - alpha, gam)
+        m_ua, p_ua, t_ua, st = turn_from_nu_kernel(mach, nu_inf, p_inf, t_inf, phi_ua - alpha, gam)
         if st != OK:
             return acc, np.nan, np.nan, np.nan, np.nan, st
     gx, gz = _panel_force(p_uf - p_inf, len_uf, phi_uf, False)
@@ -262,7 +263,7 @@ def _capture(v, rho_inf, alpha, dtf, beta, mach1, p1, t1, p):
 
 
 @numba.njit(cache=True)
-def _nacelle(mach, p_inf, t_inf, alpha, dtf, dta, spill, mach1, p1, t1, p, acc):
+def _nacelle(mach, nu_inf, p_inf, t_inf, alpha, dtf, dta, spill, mach1, p1, t1, p, acc):
     """Section 4: nacelle bottom (cowl outer surface), fore part to the CG and aft part to the exit.
 
     Returns ``(acc, p_nf, t_nf, p_na, t_na, status)``.
@@ -278,17 +279,17 @@ def _nacelle(mach, p_inf, t_inf, alpha, dtf, dta, spill, mach1, p1, t1, p, acc):
     phi_nf = -dtf
     phi_na = dta
     if spill:  # region-1 flow turns round the lip onto the nacelle
-        m_up, p_up, t_up, psi = mach1, p1, t1, phi_lf
+        m_up, nu_up, p_up, t_up, psi = mach1, prandtl_meyer_kernel(mach1, gam)[0], p1, t1, phi_lf
     else:  # free stream meets the nacelle directly
-        m_up, p_up, t_up, psi = mach, p_inf, t_inf, alpha
-    m_nf, p_nf, t_nf, st = turn_kernel(m_up, p_up, t_up, psi - phi_nf, gam)
+        m_up, nu_up, p_up, t_up, psi = mach, nu_inf, p_inf, t_inf, alpha
+    m_nf, p_nf, t_nf, st = turn_from_nu_kernel(m_up, nu_up, p_up, t_up, psi - phi_nf, gam)
     if st != OK:
         return acc, np.nan, np.nan, np.nan, np.nan, st
     same = psi - phi_na == psi - phi_nf  # rigid (dtf = dta = 0): one turn for both panels
     if same:
         m_na, p_na, t_na = m_nf, p_nf, t_nf
     else:
-        m_na, p_na, t_na, st = turn_kernel(m_up, p_up, t_up, psi - phi_na, gam)
+        m_na, p_na, t_na, st = turn_from_nu_kernel(m_up, nu_up, p_up, t_up, psi - phi_na, gam)
         if st != OK:
             return acc, np.nan, np.nan, np.nan, np.nan, st
     len_nf = x_cg - l_f
@@ -326,7 +327,7 @@ def _fore_sections(h, v, alpha, eta_f, eta_a, p):
     acc : tuple
         (F_x, F_z, M_y, N_f, N_a, shear) of these sections.
     free : tuple
-        (mach, p_inf, t_inf, rho_inf, a_inf, d_tau_f, d_tau_a).
+        (mach, nu_inf, p_inf, t_inf, rho_inf, a_inf, d_tau_f, d_tau_a); nu_inf = nu(M_inf) [rad].
     inlet : tuple
         (theta_bow, beta, mach1, p1, t1, spill, v1, mdot), the region-1 state feeding the engine.
     panels : tuple
@@ -340,13 +341,14 @@ def _fore_sections(h, v, alpha, eta_f, eta_a, p):
     # 2. flexible panel rotations: fore panels nose up by dtf, aft panels tail up by dta (§1.3)
     dtf = p[P.SLOPE_F] * eta_f
     dta = p[P.SLOPE_A] * eta_a
-    free = (mach, p_inf, t_inf, rho_inf, a_inf, dtf, dta)
+    nu_inf = prandtl_meyer_kernel(mach, p[P.GAMMA])[0]  # shared by the free-stream expansions
+    free = (mach, nu_inf, p_inf, t_inf, rho_inf, a_inf, dtf, dta)
     acc = _ACC0
     inlet = (nan, nan, nan, nan, nan, False, nan, nan)
     panels = (nan, nan, nan, nan, nan, nan, nan, nan)
     if st != OK:
         return acc, free, inlet, panels, st
-    acc, p_uf, t_uf, p_ua, t_ua, st = _upper_surface(mach, p_inf, t_inf, alpha, dtf, dta, p, acc)
+    acc, p_uf, t_uf, p_ua, t_ua, st = _upper_surface(mach, nu_inf, p_inf, t_inf, alpha, dtf, dta, p, acc)
     if st != OK:
         return acc, free, inlet, panels, st
     acc, theta_bow, beta, mach1, p1, t1, st = _lower_forebody(mach, p_inf, t_inf, alpha, dtf, p, acc)
@@ -355,7 +357,7 @@ def _fore_sections(h, v, alpha, eta_f, eta_a, p):
     spill, v1, mdot = _capture(v, rho_inf, alpha, dtf, beta, mach1, p1, t1, p)
     inlet = (theta_bow, beta, mach1, p1, t1, spill, v1, mdot)
     acc, p_nf, t_nf, p_na, t_na, st = _nacelle(
-        mach, p_inf, t_inf, alpha, dtf, dta, spill, mach1, p1, t1, p, acc
+        mach, nu_inf, p_inf, t_inf, alpha, dtf, dta, spill, mach1, p1, t1, p, acc
     )
     return acc, free, inlet, (p_uf, t_uf, p_ua, t_ua, p_nf, t_nf, p_na, t_na), st
 
@@ -424,7 +426,7 @@ def _aftbody(p_e, p_inf, dta, p, acc):
 
 
 @numba.njit(cache=True)
-def _elevator_loads(mach, p_inf, t_inf, alpha, delta_e, eta_a, p):
+def _elevator_loads(mach, nu_inf, p_inf, t_inf, alpha, delta_e, eta_a, p):
     """Section 7: elevator, a flat plate in the free stream, trailing edge down + (§2.3, §2.4).
 
     Returns ``(loads, de_eff, f_el, faces, status)``: loads = (F_x, F_z, F_x, F_z, shear) of the pressure
@@ -436,10 +438,10 @@ def _elevator_loads(mach, p_inf, t_inf, alpha, delta_e, eta_a, p):
     slope_el = p[P.SLOPE_A_ELEV] if p[P.OPT_ELEVATOR_LOCAL_SLOPE] > 0.5 else p[P.SLOPE_A]
     de_eff = delta_e - slope_el * eta_a
     fail = (nan, nan, nan, nan, nan)
-    m_el, p_el, t_el, st = turn_kernel(mach, p_inf, t_inf, alpha + de_eff, gam)
+    m_el, p_el, t_el, st = turn_from_nu_kernel(mach, nu_inf, p_inf, t_inf, alpha + de_eff, gam)
     if st != OK:
         return fail, de_eff, nan, (nan, nan, nan, nan, nan, nan), st
-    m_eu, p_eu, t_eu, st = turn_kernel(mach, p_inf, t_inf, -(alpha + de_eff), gam)
+    m_eu, p_eu, t_eu, st = turn_from_nu_kernel(mach, nu_inf, p_inf, t_inf, -(alpha + de_eff), gam)
     faces = (m_el, p_el, t_el, m_eu, p_eu, t_eu)
     if st != OK:
         return fail, de_eff, nan, faces, st
@@ -591,7 +593,7 @@ def forces_rates_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, q, eta_f_dot, e
     acc, free, inlet, panels, st = _fore_sections(h, v, alpha, eta_f, eta_a, p)
     if st != OK:
         return nan, nan, nan, nan, nan, nan, st
-    mach, p_inf, t_inf, rho_inf, a_inf, dtf, dta = free
+    mach, nu_inf, p_inf, t_inf, rho_inf, a_inf, dtf, dta = free
     theta_bow, beta, mach1, p1, t1, spill, v1, mdot = inlet
     acc, thrust, engine_fz, engine_moment, stations, st = _engine(
         mach1, p1, t1, v1, mdot, p_inf, phi, dtf, p, acc
@@ -603,7 +605,7 @@ def forces_rates_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, q, eta_f_dot, e
     if st != OK:
         return nan, nan, nan, nan, nan, nan, st
     acc = _aftbody(p_e, p_inf, dta, p, acc)
-    loads, de_eff, f_el, faces, st = _elevator_loads(mach, p_inf, t_inf, alpha, delta_e, eta_a, p)
+    loads, de_eff, f_el, faces, st = _elevator_loads(mach, nu_inf, p_inf, t_inf, alpha, delta_e, eta_a, p)
     if st != OK:
         return nan, nan, nan, nan, nan, nan, st
     acc = _add_elevator(acc, loads, p)
@@ -742,7 +744,7 @@ def design_forces_kernel(h, v, alpha, delta_e, phi, q, p, out):
     if st != OK:
         out[:, :] = nan
         return st_in0 if st_in0 != OK else st  # row 0 fails first: at its inputs or in sections 1-4
-    mach, p_inf, t_inf, _, _, dtf, dta = free
+    mach, nu_inf, p_inf, t_inf, _, _, dtf, dta = free
     _, _, mach1, p1, t1, _, v1, mdot = inlet
     # engine + aftbody at Phi and at 0
     acc_phi, thrust_phi, _, _, stations, st_phi = _engine(mach1, p1, t1, v1, mdot, p_inf, phi, dtf, p, acc)
@@ -752,8 +754,8 @@ def design_forces_kernel(h, v, alpha, delta_e, phi, q, p, out):
     if st_0 == OK:
         acc_0 = _aftbody(stations[8], p_inf, dta, p, acc_0)
     # elevator at delta_e and at 0
-    loads_de, _, _, _, st_de = _elevator_loads(mach, p_inf, t_inf, alpha, delta_e, 0.0, p)
-    loads_z, _, _, _, st_z = _elevator_loads(mach, p_inf, t_inf, alpha, 0.0, 0.0, p)
+    loads_de, _, _, _, st_de = _elevator_loads(mach, nu_inf, p_inf, t_inf, alpha, delta_e, 0.0, p)
+    loads_z, _, _, _, st_z = _elevator_loads(mach, nu_inf, p_inf, t_inf, alpha, 0.0, 0.0, p)
     ca = math.cos(alpha)
     sa = math.sin(alpha)
     s0 = _design_row(out, 0, st_in0, st_phi, acc_phi, thrust_phi, st_de, loads_de, ca, sa, p)

@@ -13,7 +13,11 @@ import numba
 import numpy as np
 
 from ahv.errors import ABOVE_RANGE, OK
-from ahv.gasdynamics import oblique_shock_kernel, prandtl_meyer_expansion_kernel
+from ahv.gasdynamics import (
+    oblique_shock_kernel,
+    prandtl_meyer_expansion_from_nu_kernel,
+    prandtl_meyer_expansion_kernel,
+)
 
 
 @numba.njit(cache=True)
@@ -46,6 +50,25 @@ def turn_kernel(mach, p, t, theta, gamma):
     if theta == 0.0:
         return mach, p, t, OK
     m2, pr, tr, st = prandtl_meyer_expansion_kernel(mach, -theta, gamma)
+    if st == ABOVE_RANGE:
+        return np.inf, 0.0, 0.0, OK
+    return m2, p * pr, t * tr, st
+
+
+@numba.njit(cache=True)
+def turn_from_nu_kernel(mach, nu, p, t, theta, gamma):
+    """:func:`turn_kernel` with the upstream Prandtl–Meyer angle nu = nu(mach) [rad] given.
+
+    The turns of one upstream state share nu (see
+    :func:`~ahv.gasdynamics.prandtl_meyer_expansion_from_nu_kernel`); bit-identical to :func:`turn_kernel`
+    when nu comes from :func:`~ahv.gasdynamics.prandtl_meyer_kernel`.
+    """
+    if theta > 0.0:
+        _, pr, _, tr, m2, _, st = oblique_shock_kernel(mach, theta, gamma)
+        return m2, p * pr, t * tr, st
+    if theta == 0.0:
+        return mach, p, t, OK
+    m2, pr, tr, st = prandtl_meyer_expansion_from_nu_kernel(mach, nu, -theta, gamma)
     if st == ABOVE_RANGE:
         return np.inf, 0.0, 0.0, OK
     return m2, p * pr, t * tr, st
