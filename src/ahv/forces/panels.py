@@ -148,7 +148,7 @@ def eckert_shear_scale_kernel(mach, p, t, t_wall, gamma, r_gas):
         return 0.0
     t_star = t * (1.0 + 0.032 * mach * mach + 0.58 * (t_wall / t - 1.0))
     rho_star = p / (r_gas * t_star)
-    mu_star = 1.458e-6 * t_star**1.5 / (t_star + 110.4)
+    mu_star = 1.458e-6 * t_star * math.sqrt(t_star) / (t_star + 110.4)  # Sutherland; T^1.5 without a pow
     u = mach * math.sqrt(gamma * r_gas * t)
     unit_re = rho_star * u / mu_star
     return 0.5 * rho_star * u * u * 0.074 * unit_re**-0.2
