@@ -260,6 +260,7 @@ def _z_of_nu(nu, gamma, k, nu_max):
                 z = c1 / w
     lo = 0.0
     hi = math.inf
+    c = 1.0 - k2
     for _ in range(_MAX_ITER):
         f = _nu_of_z(z, k) - nu
         if f == 0.0:
@@ -269,10 +270,11 @@ def _z_of_nu(nu, gamma, k, nu_max):
         else:
             lo = z
         z2 = z * z
-        d = (1.0 - k2) * z2 / ((1.0 + k2 * z2) * (1.0 + z2))
-        h = f / d  # Newton step
-        dlog = 2.0 / z - 2.0 * k2 * z / (1.0 + k2 * z2) - 2.0 * z / (1.0 + z2)  # (d^2nu/dz^2) / (dnu/dz)
-        step = h / (1.0 - 0.5 * h * dlog)  # Halley step
+        # Halley step h / (1 - h dlog / 2) with the Newton step h = f / nu'(z), nu'(z) = c z^2 / w,
+        # w = (1 + k^2 z^2)(1 + z^2), and dlog = nu''/nu' = 2 (1 - k^2 z^4) / (z w): in one division,
+        # step = f z w / (c z^3 - f (1 - k^2 z^4)).
+        w = (1.0 + k2 * z2) * (1.0 + z2)
+        step = f * z * w / (c * z2 * z - f * (1.0 - k2 * z2 * z2))
         z_new = z - step
         if abs(step) <= 1e-7 * z:
             # Cubic convergence: the error after a step of relative size 1e-7 is ~1e-21. (Tested before the
