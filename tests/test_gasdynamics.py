@@ -356,6 +356,16 @@ def test_mach_from_area_ratio_vs_mpmath_findroot(supersonic):
     assert gd.mach_from_area_ratio(1.0, supersonic) == 1.0
 
 
+def test_gamma_14_area_ratio_fast_paths_vs_mpmath():
+    # For g = 1.4 the kernels use the exact exponent 3 of A/A* and, on the supersonic branch with ln r >= 0.5,
+    # Halley on (5 + M^2)^3 = 216 r M. The oracle uses the binary g = 1.4 - 8.9e-17, whose exponent differs
+    # from 3 by 5.6e-16: a few ulp at these Mach numbers, far inside RTOL_MP; the bound here is 32 ulp.
+    for r in np.geomspace(math.exp(0.5), 1e8, 120):
+        assert_rel(gd.mach_from_area_ratio(r, True), mp_mach_from_area(r, True), 32 * EPS, f"r={r}")
+    for m in np.geomspace(1.0 + 1e-9, 60.0, 120):
+        assert_rel(gd.area_ratio(m), mp_area_ratio(m), 32 * EPS, f"M={m}")
+
+
 def test_normal_shock_vs_mpmath():
     # Oracle: Anderson eqs. 3.51-3.61 at 40 digits; T2/T1 from energy, p02/p01 from the isentropic relation.
     for m in [1.0, *MACHS_WIDE]:

@@ -293,6 +293,51 @@ def _nu_max(gamma):
     return 0.5 * math.pi * (math.sqrt((gamma + 1.0) / (gamma - 1.0)) - 1.0)
 
 
+@numba.njit(cache=True)
+def _isentropic_power(x, gamma):
+    """x^(g/(g-1)) (isentropic p ratio from a T ratio) as x * x^(1/(g-1)); x^3 sqrt(x) for g = 1.4, no pow."""
+    if gamma == 1.4:
+        return x * x * x * math.sqrt(x)
+    return x * x ** (1.0 / (gamma - 1.0))
+
+
+@numba.njit(cache=True)
+def _supersonic_mach_from_area_ratio_14(ratio):
+    """Supersonic M with A/A* = ``ratio`` >= e^0.5 for gamma = 1.4 (M >= 1.97). Returns ``(mach, status)``.
+
+    For gamma = 7/5, A/A* = (5 + M^2)^3 / (216 M) exactly, so M is the larger root of the polynomial
+    P(M) = (5 + M^2)^3 - 216 r M, P' = 6 M (5 + M^2)^2 - 216 r, P'' = 30 (5 + M^2)(1 + M^2) > 0. Halley
+    from M0 = (216 r)^(1/5) (>= the root, since (5 + M^2)^3 > M^6), inside the bracket (1, M0): two to five
+    iterations of arithmetic only, instead of Newton steps that each cost a log and a log1p. The root is
+    simple and well conditioned here: a relative rounding eps in P moves M by eps (5 + M^2) / (5 (M^2 - 1))
+    relative, <= 0.6 eps.
+    """
+    c = 216.0 * ratio
+    m = c**0.2
+    lo = 1.0
+    hi = m
+    for _ in range(_MAX_ITER):
+        m2 = m * m
+        a = 5.0 + m2
+        f = a * a * a - c * m
+        if f == 0.0:
+            return m, OK
+        if f > 0.0:
+            hi = m
+        else:
+            lo = m
+        d1 = 6.0 * m * a * a - c
+        d2 = 30.0 * a * (1.0 + m2)
+        step = 2.0 * f * d1 / (2.0 * d1 * d1 - f * d2)
+        m_new = m - step
+        if abs(step) <= 1e-7 * m:
+            return m_new, OK  # cubic convergence: the error after a step of relative size 1e-7 is ~1e-21
+        if not (m_new > lo and m_new < hi):
+            m_new = 0.5 * (lo + hi)
+        m = m_new
+    return m, NOT_CONVERGED
+
+
 # --- kernels ------------------------------------------------------------------------------------------------
 @numba.njit(cache=True)
 def oblique_shock_kernel(mach, theta, gamma):
@@ -621,7 +666,7 @@ def _expand_from_nu(mach1, nu1, dtheta, gamma, k):
         return nan, nan, nan, status
     gm1 = gamma - 1.0
     tr = (1.0 + 0.5 * gm1 * mach1 * mach1) / (1.0 + 0.5 * gm1 * (1.0 + z * z))
-    return math.sqrt(1.0 + z * z), tr * tr ** (1.0 / gm1), tr, OK
+    return math.sqrt(1.0 + z * z), _isentropic_power(tr, gamma), tr, OK
 
 
 @numba.njit(cache=True)
@@ -679,7 +724,7 @@ def area_ratio_kernel(mach, gamma):
 
     Notes
     -----
-    Anderson eq. 5.20; NACA 1135 eq. 80; MODEL_NOTES §3.1.
+    Anderson eq. 5.20; NACA 1135 eq. 80; MODEL_NOTES §3.1. For g = 1.4 the exponent is 3 (a cube, not a pow).
     """
     if not math.isfinite(mach):
         return _NAN, NONFINITE
@@ -690,7 +735,10 @@ def area_ratio_kernel(mach, gamma):
         return _NAN, BELOW_RANGE
     gm1 = gamma - 1.0
     base = 1.0 + gm1 * (mach - 1.0) * (mach + 1.0) / (gamma + 1.0)  # (2/(g+1)) (1 + (g-1)M^2/2)
-    ratio = base ** (0.5 * (gamma + 1.0) / gm1) / mach
+    if gamma == 1.4:
+        ratio = base * base * base / mach  # exponent (g+1)/(2(g-1)) = 3
+    else:
+        ratio = base ** (0.5 * (gamma + 1.0) / gm1) / mach
     if not math.isfinite(ratio):
         return _NAN, ABOVE_RANGE
     return ratio, OK
@@ -732,7 +780,9 @@ def mach_from_area_ratio_kernel(ratio, supersonic, gamma):
     M = 1, with d ln(A/A*)/dM = (M^2 - 1) / (M (1 + (g-1)M^2/2)) (Anderson eq. 5.20). Seeds:
     M - 1 = +-s + c s^2 / 3, s = sqrt((g+1) ln(r) / 2), c = 1/2 + 2(g-1)/(g+1) near r = 1; the M -> inf
     (supersonic) or M -> 0 (subsonic) asymptote, with one fixed-point correction, for larger r. Steps that
-    leave the branch are bisected towards M = 1. Two to five iterations for 1 < r < 1e4.
+    leave the branch are bisected towards M = 1. Two to five iterations for 1 < r < 1e4. For g = 1.4 on the
+    supersonic branch with ln r >= 0.5, Halley on the exact polynomial form instead (no logarithms; see
+    :func:`_supersonic_mach_from_area_ratio_14`).
     """
     if not math.isfinite(ratio):
         return _NAN, NONFINITE
@@ -753,6 +803,8 @@ def mach_from_area_ratio_kernel(ratio, supersonic, gamma):
     if supersonic:
         if big_l < 0.5:
             m = 1.0 + sig + cq * sig * sig
+        elif gamma == 1.4:
+            return _supersonic_mach_from_area_ratio_14(ratio)
         else:
             # A/A* -> M^(2/(g-1)) ((g-1)/(g+1))^e (1 + 2/((g-1)M^2))^e as M -> inf; one fixed-point pass.
             m = (ratio * (gp1 / gm1) ** e) ** (0.5 * gm1)

@@ -95,7 +95,9 @@ def isentropic_area_change_kernel(mach_in, p_in, t0, area_ratio, gamma):
         return np.nan, np.nan, np.nan, st
     k_in = 1.0 + 0.5 * gm1 * mach_in * mach_in
     k_out = 1.0 + 0.5 * gm1 * mach_out * mach_out
-    return mach_out, p_in * (k_in / k_out) ** (gamma / gm1), t0 / k_out, OK
+    x = k_in / k_out  # T_out / T_in; p_out / p_in = x^(g/(g-1)), x^3 sqrt(x) for g = 1.4 (no pow)
+    pr = x * x * x * math.sqrt(x) if gamma == 1.4 else x ** (gamma / gm1)
+    return mach_out, p_in * pr, t0 / k_out, OK
 
 
 @numba.njit(cache=True)
