@@ -317,6 +317,18 @@ def test_prandtl_meyer_expansion_vs_mpmath():
     assert gd.prandtl_meyer_expansion(3.0, 0.0) == (3.0, 1.0, 1.0)
 
 
+def test_static_oblique_shock_is_the_full_kernel_without_p0_and_beta():
+    # The force model's panel turns use the static kernel (no p02/p01 pow, tan(beta) instead of beta).
+    for m in (1.0, 1.5, 3.0, 8.0, 20.0):
+        for theta in (0.0, 1e-250, 1e-8, 0.05, 0.3, 0.6, -0.1, math.nan):
+            full = gd.oblique_shock_kernel(m, theta, G)
+            tb, pr, rr, tr, m2, status = gd.oblique_shock_static_kernel(m, theta, G)
+            assert status == full[-1]
+            np.testing.assert_equal((pr, rr, tr, m2), full[1:5], f"M={m} theta={theta}")
+            if status == errors.OK:
+                assert math.atan(tb) == pytest.approx(full[0], rel=1e-15, abs=0.0)
+
+
 def test_expansion_from_a_shared_nu_is_the_expansion_kernel_bit_for_bit():
     # The force model computes nu(M1) once per upstream state and passes it to its turns.
     numax = gd.max_prandtl_meyer()

@@ -65,6 +65,7 @@ __all__ = [
     "normal_shock_kernel",
     "oblique_shock",
     "oblique_shock_kernel",
+    "oblique_shock_static_kernel",
     "prandtl_meyer",
     "prandtl_meyer_expansion",
     "prandtl_meyer_expansion_from_nu_kernel",
@@ -191,19 +192,31 @@ def _gamma_status(gamma):
 
 
 @numba.njit(cache=True)
+def _normal_jump_static(mn2, mn2m1, gamma):
+    """:func:`_normal_jump` without p02/p01: ``(Mn2^2 downstream, p2/p1, rho2/rho1, T2/T1)``."""
+    gm1 = gamma - 1.0
+    pr = 1.0 + 2.0 * gamma / (gamma + 1.0) * mn2m1
+    rr = (gamma + 1.0) * mn2 / (gm1 * mn2 + 2.0)
+    mn2_down = (1.0 + 0.5 * gm1 * mn2) / (gamma * mn2 - 0.5 * gm1)
+    return mn2_down, pr, rr, pr / rr
+
+
+@numba.njit(cache=True)
 def _normal_jump(mn2, mn2m1, gamma):
     """Rankine-Hugoniot jump for upstream normal Mach^2 ``mn2`` (``mn2m1`` = mn2 - 1 computed accurately).
 
     Returns ``(Mn2^2 downstream, p2/p1, rho2/rho1, T2/T1, p02/p01)`` (Anderson eqs. 3.57, 3.59-3.61; NACA 1135
     eqs. 93-97; MODEL_NOTES §2.1).
     """
-    gm1 = gamma - 1.0
-    pr = 1.0 + 2.0 * gamma / (gamma + 1.0) * mn2m1
-    rr = (gamma + 1.0) * mn2 / (gm1 * mn2 + 2.0)
-    mn2_down = (1.0 + 0.5 * gm1 * mn2) / (gamma * mn2 - 0.5 * gm1)
+    mn2_down, pr, rr, tr = _normal_jump_static(mn2, mn2m1, gamma)
+    return mn2_down, pr, rr, tr, _total_pressure_ratio(pr, rr, gamma)
+
+
+@numba.njit(cache=True)
+def _total_pressure_ratio(pr, rr, gamma):
+    """p02/p01 across a shock from p2/p1 and rho2/rho1 (Anderson eq. 3.63)."""
     # p02/p01 = (rho2/rho1)^(g/(g-1)) (p1/p2)^(1/(g-1)) = rr (rr/pr)^(1/(g-1)): one pow instead of two.
-    p0r = rr * (rr / pr) ** (1.0 / gm1)
-    return mn2_down, pr, rr, pr / rr, p0r
+    return rr * (rr / pr) ** (1.0 / (gamma - 1.0))
 
 
 @numba.njit(cache=True)
@@ -381,18 +394,43 @@ def oblique_shock_kernel(mach, theta, gamma):
     theta -> 0+. Jump relations from :func:`_normal_jump` with M_n1 = M sin(beta);
     M2 = M_n2 / sin(beta - theta).
     """
+    tb, pr, rr, tr, mach2, st = oblique_shock_static_kernel(mach, theta, gamma)
+    if st != OK:
+        return _NAN, _NAN, _NAN, _NAN, _NAN, _NAN, st
+    beta = math.asin(1.0 / mach) if theta < _THETA_TINY else math.atan(tb)  # a Mach wave: exactly asin(1/M)
+    return beta, pr, rr, tr, mach2, _total_pressure_ratio(pr, rr, gamma), OK
+
+
+@numba.njit(cache=True)
+def oblique_shock_static_kernel(mach, theta, gamma):
+    """Weak oblique shock without the total-pressure ratio: what a panel turn needs (compiled; never raises).
+
+    Parameters
+    ----------
+    mach, theta, gamma : float
+        As :func:`oblique_shock_kernel`.
+
+    Returns
+    -------
+    tan_beta, pressure_ratio, density_ratio, temperature_ratio, mach2 : float
+        tan of the shock angle, p2/p1, rho2/rho1, T2/T1, M2; NaN unless ``status == OK``.
+    status : int
+        As :func:`oblique_shock_kernel`, which is this kernel plus beta = atan(tan_beta) and p02/p01 (the
+        same ratios to the bit). Skipping the two saves an atan and a pow per panel turn.
+    """
     nan = _NAN
     if not (math.isfinite(mach) and math.isfinite(theta)):
-        return nan, nan, nan, nan, nan, nan, NONFINITE
+        return nan, nan, nan, nan, nan, NONFINITE
     gs = _gamma_status(gamma)
     if gs != OK:
-        return nan, nan, nan, nan, nan, nan, gs
+        return nan, nan, nan, nan, nan, gs
     if mach < 1.0 or theta < 0.0:
-        return nan, nan, nan, nan, nan, nan, BELOW_RANGE
-    if theta < _THETA_TINY:
-        return math.asin(1.0 / mach), 1.0, 1.0, 1.0, mach, 1.0, OK
+        return nan, nan, nan, nan, nan, BELOW_RANGE
+    if theta < _THETA_TINY:  # Mach wave: tan(asin(1/M)) = 1/sqrt(M^2 - 1)
+        z = math.sqrt((mach - 1.0) * (mach + 1.0))
+        return 1.0 / z if z > 0.0 else math.inf, 1.0, 1.0, 1.0, mach, OK
     if theta >= 0.5 * math.pi:
-        return nan, nan, nan, nan, nan, nan, DETACHED
+        return nan, nan, nan, nan, nan, DETACHED
     m2 = mach * mach
     a = (mach - 1.0) * (mach + 1.0)  # M^2 - 1, exact-ish as M -> 1
     p = 1.0 + 0.5 * (gamma - 1.0) * m2
@@ -405,10 +443,10 @@ def oblique_shock_kernel(mach, theta, gamma):
     d2 = p * q * q * q * t2 * t2
     disc = a3 + d1 - d2
     if not math.isfinite(disc):
-        return nan, nan, nan, nan, nan, nan, ABOVE_RANGE
+        return nan, nan, nan, nan, nan, ABOVE_RANGE
     if disc < 0.0:
         if disc < -_DISC_RTOL * (a3 + abs(d1) + d2):
-            return nan, nan, nan, nan, nan, nan, DETACHED
+            return nan, nan, nan, nan, nan, DETACHED
         disc = 0.0  # theta = theta_max to rounding: the weak and strong roots coincide
     lam = math.sqrt(max(a * a - 3.0 * p * q * t2, 0.0))
     n = a3 - 9.0 * p * r * t2  # lambda^3 chi
@@ -417,12 +455,11 @@ def oblique_shock_kernel(mach, theta, gamma):
     c = math.cos(phi / 6.0)
     tb = q * t / (a + lam) + 2.0 * lam * s * (s + _SQRT3 * c) / (3.0 * p * t)  # tan(beta)
     tb2 = tb * tb
-    beta = math.atan(tb)
     mn2 = m2 * tb2 / (1.0 + tb2)  # (M sin beta)^2
-    mn2_down, pr, rr, tr, p0r = _normal_jump(mn2, (a * tb2 - 1.0) / (1.0 + tb2), gamma)
+    mn2_down, pr, rr, tr = _normal_jump_static(mn2, (a * tb2 - 1.0) / (1.0 + tb2), gamma)
     # sin(beta - theta) = (tan b - tan t) cos b cos t; beta - theta > beta/6 (g = 1.4), so tb - t is benign.
     mach2 = math.sqrt(mn2_down * (1.0 + tb2) * (1.0 + t2)) / (tb - t)
-    return beta, pr, rr, tr, mach2, p0r, OK
+    return tb, pr, rr, tr, mach2, OK
 
 
 @numba.njit(cache=True)

@@ -45,7 +45,7 @@ from ahv.forces.panels import (
 )
 from ahv.forces.scramjet import scramjet_kernel
 from ahv.forces.structure import beam_modes
-from ahv.gasdynamics import oblique_shock_kernel, prandtl_meyer_kernel
+from ahv.gasdynamics import oblique_shock_static_kernel, prandtl_meyer_kernel
 from ahv.vehicle import Vehicle
 
 N_GAUSS = 6
@@ -223,7 +223,8 @@ def _lower_forebody(mach, p_inf, t_inf, alpha, dtf, p, acc):
     phi_lf = -tau1l - dtf
     theta_bow = alpha - phi_lf
     if theta_bow > 0.0:
-        beta, pr1, _, tr1, mach1, _, st = oblique_shock_kernel(mach, theta_bow, gam)
+        tan_beta, pr1, _, tr1, mach1, st = oblique_shock_static_kernel(mach, theta_bow, gam)
+        beta = math.atan(tan_beta)
         p1 = p_inf * pr1
         t1 = t_inf * tr1
     else:  # the ramp expands the flow (alpha < -tau1l): region 1 behind a fan led by the Mach line

@@ -14,7 +14,7 @@ import numpy as np
 
 from ahv.errors import ABOVE_RANGE, OK
 from ahv.gasdynamics import (
-    oblique_shock_kernel,
+    oblique_shock_static_kernel,
     prandtl_meyer_expansion_from_nu_kernel,
     prandtl_meyer_expansion_kernel,
 )
@@ -45,7 +45,7 @@ def turn_kernel(mach, p, t, theta, gamma):
     Oblique shock: MODEL_NOTES §2.1; Prandtl–Meyer: §2.2 (Anderson, Modern Compressible Flow, ch. 4).
     """
     if theta > 0.0:
-        _, pr, _, tr, m2, _, st = oblique_shock_kernel(mach, theta, gamma)
+        _, pr, _, tr, m2, st = oblique_shock_static_kernel(mach, theta, gamma)
         return m2, p * pr, t * tr, st
     if theta == 0.0:
         return mach, p, t, OK
@@ -64,7 +64,7 @@ def turn_from_nu_kernel(mach, nu, p, t, theta, gamma):
     when nu comes from :func:`~ahv.gasdynamics.prandtl_meyer_kernel`.
     """
     if theta > 0.0:
-        _, pr, _, tr, m2, _, st = oblique_shock_kernel(mach, theta, gamma)
+        _, pr, _, tr, m2, st = oblique_shock_static_kernel(mach, theta, gamma)
         return m2, p * pr, t * tr, st
     if theta == 0.0:
         return mach, p, t, OK
