@@ -3,9 +3,11 @@
 Both kernels are called N times inside one njit loop over varying near-trim states (M 7.5-8.5, h 25-27 km,
 alpha 1-5 deg, eta_f 0-8, eta_a 0-4, delta_e 6-14 deg, phi 0.2-0.35; every coordinate changes on every
 call, with different periods, so nothing is hoisted and the table cell changes), after a warm-up call that
-compiles them; the best of 3 loop wall times / N is the per-call cost. The build is timed after a warm-up
-build of the coarse grid (so numba compilation / cache loading is excluded). Prints one JSON line. Not a
-pass/fail test: machines here are shared.
+compiles them; the best of 3 loop wall times / N is the per-call cost. The same loop times the
+controller's rigid design model (paper Eq. 43: L, D, M, T at (delta_e, Phi), (0, Phi), (delta_e, 0), (0, 0),
+eta = 0, q = 0.01 rad/s) as one design_forces_kernel call and as the four forces_rates_kernel calls it
+replaces. The build is timed after a warm-up build of the coarse grid (so numba compilation / cache loading
+is excluded). Prints one JSON line. Not a pass/fail test: machines here are shared.
 
     .venv/bin/python benchmarks/bench_forces.py [N]
 """
@@ -20,7 +22,7 @@ import numba
 import numpy as np
 
 from ahv.atmosphere import us1976_kernel
-from ahv.forces.model import ForceModel, forces_kernel
+from ahv.forces.model import ForceModel, design_forces_kernel, forces_kernel, forces_rates_kernel
 from ahv.table import POLICY_ERROR, build_table, table_lookup_kernel
 from ahv.units import DEG
 
@@ -47,6 +49,35 @@ def _direct(n, p):
         r = forces_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, p, no_diag)
         acc += r[0] + r[3]
         bad += r[6] != 0
+    return acc, bad
+
+
+@numba.njit
+def _design(n, p):
+    out = np.empty((4, 4))
+    acc = 0.0
+    bad = 0
+    for i in range(n):
+        h, v, alpha, _, _, delta_e, phi = _state(i)
+        st = design_forces_kernel(h, v, alpha, delta_e, phi, 0.01, p, out)
+        acc += out[0, 0] + out[3, 3]
+        bad += st != 0
+    return acc, bad
+
+
+@numba.njit
+def _design_four_direct(n, p):
+    no_diag = np.empty(0)
+    acc = 0.0
+    bad = 0
+    for i in range(n):
+        h, v, alpha, _, _, delta_e, phi = _state(i)
+        for k in range(4):
+            de_k = delta_e if k == 0 or k == 2 else 0.0
+            phi_k = phi if k < 2 else 0.0
+            r = forces_rates_kernel(h, v, alpha, 0.0, 0.0, de_k, phi_k, 0.01, 0.0, 0.0, p, no_diag)
+            acc += r[0] + r[3]
+            bad += r[6] != 0
     return acc, bad
 
 
@@ -89,19 +120,28 @@ def main(n: int = 200_000) -> dict:
 
     state_ns, _ = _best_ns(_states_only, n)
     direct_ns, (_, bad_direct) = _best_ns(_direct, n, model.params)
+    design_ns, (_, bad_design) = _best_ns(_design, n, model.params)
+    four_ns, _ = _best_ns(_design_four_direct, n // 4, model.params)
     lookup_ns, (_, bad_lookup) = _best_ns(_lookup, n, *table.kernel_arrays)
     out = {
         "n_calls": n,
         "direct_ns_per_call": round(direct_ns, 1),
+        "design_ns_per_call": round(design_ns, 1),
+        "design_as_four_direct_calls_ns": round(four_ns, 1),
         "lookup_ns_per_call": round(lookup_ns, 1),
         "state_generation_ns_per_call": round(state_ns, 1),
         "ratio_direct_over_lookup": round(direct_ns / lookup_ns, 2),
-        "non_ok_calls": {"direct": int(bad_direct), "lookup": int(bad_lookup)},
+        "non_ok_calls": {"direct": int(bad_direct), "lookup": int(bad_lookup), "design": int(bad_design)},
         "default_build_s": round(build_s, 2),
         "default_nodes": table.grid.n_nodes,
         "default_data_MB": round(table.data.nbytes / 1e6, 1),
         "numba_threads": numba.get_num_threads(),
-        "targets": {"direct_ns_per_call": 5000, "lookup_ns_per_call": 1000, "default_build_s": 60},
+        "targets": {
+            "direct_ns_per_call": 1400,
+            "design_ns_per_call": 2500,
+            "lookup_ns_per_call": 1000,
+            "default_build_s": 60,
+        },
     }
     print(json.dumps(out))
     return out

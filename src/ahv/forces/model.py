@@ -674,7 +674,7 @@ def design_forces_kernel(h, v, alpha, delta_e, phi, q, p, out):
     The controller's control effectiveness is taken relative to zero input on the rigid design model
     (paper Eq. 43, with Eq. 33): each sample needs L, D, M_y, T at the four input combinations, at
     eta_f = eta_a = 0 and zero modal rates. This kernel evaluates them in one pass, for about the cost of
-    1.2 calls of :func:`forces_rates_kernel` instead of 4.
+    1.5 calls of :func:`forces_rates_kernel` at eta = 0 instead of 4 (``benchmarks/bench_forces.py``).
 
     Parameters
     ----------
