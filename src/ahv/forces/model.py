@@ -5,7 +5,9 @@ Outputs: lift L, drag D, pitching moment M_y, thrust T and the generalised force
 One compiled kernel, :func:`forces_kernel`, evaluates MODEL_NOTES §7 steps 1-10 on a flat parameter vector
 built once by :func:`pack_parameters` from a :class:`~ahv.vehicle.Vehicle` and :class:`ForceOptions`.
 The Python wrapper :func:`evaluate_forces` validates inputs, raises named errors and returns a
-:class:`Forces` record with optional diagnostics. There is no second NumPy copy of the physics.
+:class:`Forces` record with optional diagnostics. There is no second NumPy copy of the physics: the kernel
+is composed of compiled section functions, and :func:`design_forces_kernel` composes the same sections into
+the controller's four rigid design-model evaluations (paper Eq. 43) in one pass.
 
 Axes and signs (MODEL_NOTES §1.1, §2.4): nose origin, x aft, z up; relative wind (cos alpha, sin alpha).
 Outputs follow the paper's EOM (Eq. 1, 2, 33): T along the body axis (forward +); L, D in wind axes from
