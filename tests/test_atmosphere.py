@@ -6,7 +6,7 @@ import ambiance
 import numpy as np
 import pytest
 
-from ahv.atmosphere import Z_MAX_M, Z_MIN_M, us1976, us1976_kernel
+from ahv.atmosphere import Z_MAX_M, Z_MIN_M, speed_of_sound_kernel, us1976, us1976_kernel
 from ahv.errors import EnvelopeError, NonFiniteInputError
 
 # U.S. Standard Atmosphere 1976 (NOAA-S/T 76-1562), Table I, geometric altitude: T [K], p [Pa], rho [kg/m^3],
@@ -101,3 +101,15 @@ def test_non_finite_raises_naming_the_element():
         us1976(np.array([0.0, np.nan, 1000.0]))
     with pytest.raises(NonFiniteInputError, match="altitude_m=inf"):
         us1976(float("inf"))
+
+
+def test_speed_of_sound_kernel_is_the_us1976_value():
+    """The table's Mach conversion (speed of sound only) must equal the full kernel's a bit for bit, and the
+    speed of sound in the ambiance package (an independent US-1976 implementation)."""
+    z = np.linspace(Z_MIN_M, Z_MAX_M, 1733)
+    a = np.array([speed_of_sound_kernel(float(x)) for x in z])
+    assert np.array_equal(a, np.array([us1976_kernel(float(x))[3] for x in z]))
+    low = z <= 81_000.0  # ambiance's range ends at 81 km
+    np.testing.assert_allclose(a[low], ambiance.Atmosphere(z[low]).speed_of_sound, rtol=1e-6)
+    for bad in (Z_MIN_M - 1.0, Z_MAX_M + 1.0, float("nan"), float("inf")):
+        assert np.isnan(speed_of_sound_kernel(bad))

@@ -83,6 +83,29 @@ class AtmosphereState(NamedTuple):
     geopotential_altitude: float | np.ndarray
 
 
+@numba.njit(cache=True, inline="always")
+def _molecular_temperature(altitude_m):
+    """(H, layer index, H - H_b, T_M) at a geometric altitude inside the model range (US-1976 eq. 18, 23)."""
+    h = R_EARTH_US76 * altitude_m / (R_EARTH_US76 + altitude_m)  # geopotential, US-1976 eq. 18
+    i = 0
+    while i < _H_BASE.size - 2 and h >= _H_BASE[i + 1]:
+        i += 1
+    dh = h - _H_BASE[i]
+    return h, i, dh, _T_BASE[i] + _LAPSE[i] * dh
+
+
+@numba.njit(cache=True)
+def speed_of_sound_kernel(altitude_m):
+    """US-1976 speed of sound a = sqrt(gamma R T_M) [m/s] at a geometric altitude; NaN outside the range.
+
+    The same value as ``us1976_kernel(altitude_m)[3]`` without the pressure (a power law per call): the
+    table lookup converts airspeed to its Mach axis on every call.
+    """
+    if not (Z_MIN_M <= altitude_m <= Z_MAX_M):  # also False for NaN
+        return np.nan
+    return math.sqrt(GAMMA * _R_AIR * _molecular_temperature(altitude_m)[3])
+
+
 @numba.njit(cache=True)
 def us1976_kernel(altitude_m):
     """US-1976 state at one geometric altitude (compiled scalar kernel; never raises).
@@ -106,13 +129,8 @@ def us1976_kernel(altitude_m):
         return nan, nan, nan, nan, nan, BELOW_RANGE
     if altitude_m > Z_MAX_M:
         return nan, nan, nan, nan, nan, ABOVE_RANGE
-    h = R_EARTH_US76 * altitude_m / (R_EARTH_US76 + altitude_m)  # geopotential, US-1976 eq. 18
-    i = 0
-    while i < _H_BASE.size - 2 and h >= _H_BASE[i + 1]:
-        i += 1
-    dh = h - _H_BASE[i]
+    h, i, dh, t_m = _molecular_temperature(altitude_m)
     lapse = _LAPSE[i]
-    t_m = _T_BASE[i] + lapse * dh
     if lapse == 0.0:
         p = _P_BASE[i] * math.exp(-_GMR * dh / _T_BASE[i])
     else:
