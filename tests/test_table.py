@@ -450,3 +450,36 @@ def test_rigid_slice_equals_the_full_table_at_eta_zero(near_trim):
         part = sliced.lookup(*args)
         for name in ("lift", "drag", "moment", "thrust", "N_f", "N_a"):
             assert getattr(part, name) == pytest.approx(getattr(full, name), rel=1e-12, abs=1e-9)
+
+
+def test_design_lookup_equals_four_lookups_at_eta_zero(coarse):
+    """The controller's fused design lookup (one locate, rows (de, phi), (0, phi), (de, 0), (0, 0) of
+    L, D, M, T at eta = 0) equals four separate lookups, on the full table and on its eta = 0 slice."""
+    from ahv.table import design_lookup_kernel
+
+    rng = np.random.default_rng(11)
+    g = coarse.grid
+    out = np.empty((4, 4))
+    checked = 0
+    for table in (coarse, coarse.rigid_slice()):
+        for _ in range(150):
+            h = rng.uniform(25_000.0, 30_000.0)
+            v = rng.uniform(6.5, 9.5) * us1976_kernel(h)[3]
+            alpha, de = np.radians(rng.uniform(-2.0, 6.0)), np.radians(rng.uniform(-20.0, 20.0))
+            phi = rng.uniform(g.start[6], 0.5)
+            st = design_lookup_kernel(h, v, alpha, de, phi, *table.kernel_arrays, POLICY_ERROR, out)
+            refs = [
+                table_lookup_kernel(h, v, alpha, 0.0, 0.0, d, p, *table.kernel_arrays, POLICY_ERROR)
+                for d, p in ((de, phi), (0.0, phi), (de, 0.0), (0.0, 0.0))
+            ]
+            bad = [r[-1] for r in refs if r[-1] != OK]
+            if bad:
+                assert st == bad[0]
+                continue
+            assert st == OK
+            np.testing.assert_allclose(out, np.array([r[:4] for r in refs]), rtol=1e-12, atol=1e-9)
+            checked += 1
+    assert checked > 200
+    v = 8.0 * us1976_kernel(26_000.0)[3]
+    assert design_lookup_kernel(26_000.0, v, np.nan, 0.1, 0.2, *coarse.kernel_arrays, 0, out) != OK
+    assert design_lookup_kernel(90_000.0, v, 0.01, 0.1, 0.2, *coarse.kernel_arrays, 0, out) != OK

@@ -21,8 +21,9 @@ axis            units attribute    meaning
 
 The second axis is the Mach number, not the airspeed: the flight envelope is a rectangle in (h, M) but not
 in (h, V). A lookup takes V [m/s] like :meth:`ForceModel.evaluate` and converts it with the US-1976 speed of
-sound at the lookup altitude, M = V / a(h) (:func:`ahv.atmosphere.us1976_kernel`), exactly as the build
-converted each node's Mach number to V. Angles are radians in every call and degrees on the axes only.
+sound at the lookup altitude, M = V / a(h) (:func:`ahv.atmosphere.speed_of_sound_kernel`), exactly as the
+build converted each node's Mach number to V. Angles are radians in every call and degrees on the axes
+only.
 
 Six outputs per node, the :data:`~ahv.forces.model.OUTPUT_NAMES` in kernel order:
 
@@ -100,7 +101,7 @@ import numba
 import numpy as np
 
 from ahv import __version__
-from ahv.atmosphere import Z_MAX_M, Z_MIN_M, us1976_kernel
+from ahv.atmosphere import Z_MAX_M, Z_MIN_M, speed_of_sound_kernel
 from ahv.errors import (
     ABOVE_RANGE,
     BELOW_RANGE,
@@ -399,7 +400,7 @@ def _build_chunk(first, count, start, step, n, p, out, status):
         i1 = rem % n[1]
         i0 = rem // n[1]
         h = start[0] + i0 * step[0]
-        v = (start[1] + i1 * step[1]) * us1976_kernel(h)[3]
+        v = (start[1] + i1 * step[1]) * speed_of_sound_kernel(h)
         lift, drag, moment, thrust, n_f, n_a, st = forces_kernel(
             h,
             v,
@@ -427,7 +428,7 @@ def _rigid_slice_data(start, step, n, data, n_out):
     out = np.empty((n_out[0] * n_out[1] * n_out[2] * 4 * n_out[5] * n_out[6], _N_OUT))
     a_of = np.empty(n[0])
     for i0 in range(n[0]):
-        a_of[i0] = us1976_kernel(start[0] + i0 * step[0])[3]
+        a_of[i0] = speed_of_sound_kernel(start[0] + i0 * step[0])
     row = 0
     for i0 in range(n[0]):
         for i1 in range(n[1]):
@@ -451,7 +452,7 @@ def _rigid_slice_data(start, step, n, data, n_out):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _locate(x, start, step, n, policy):
     """Cell index i (0 <= i <= n - 2), fraction t in [0, 1] and status of coordinate x on a uniform axis.
 
@@ -477,7 +478,32 @@ def _locate(x, start, step, n, policy):
     return i, s - i, OK
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
+def _locate_state(h, v, alpha, eta_f, eta_a, start, step, n, policy):
+    """Cells and fractions of the first five axes at (h, V, alpha, eta_f, eta_a), and a status.
+
+    The Mach coordinate uses the US-1976 speed of sound at ``h``; alpha is converted to degrees.
+    """
+    i0, t0, st = _locate(h, start[0], step[0], n[0], policy)
+    if st != OK:
+        return 0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, st
+    a = speed_of_sound_kernel(h)
+    if not a > 0.0:  # altitude outside US-1976 (only reachable with a user table and policy clip)
+        return 0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, ABOVE_RANGE if h > 0.0 else BELOW_RANGE
+    i1, t1, st = _locate(v / a, start[1], step[1], n[1], policy)
+    if st != OK:
+        return 0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, st
+    i2, t2, st = _locate(alpha / DEG, start[2], step[2], n[2], policy)
+    if st != OK:
+        return 0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, st
+    i3, t3, st = _locate(eta_f, start[3], step[3], n[3], policy)
+    if st != OK:
+        return 0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, st
+    i4, t4, st = _locate(eta_a, start[4], step[4], n[4], policy)
+    return i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, st
+
+
+@numba.njit(cache=True, fastmath={"contract"}, inline="always")
 def table_lookup_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, start, step, n, data, policy=POLICY_ERROR):
     """Multilinear lookup of the six forces at one state (compiled; never raises).
 
@@ -514,11 +540,8 @@ def table_lookup_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, start, step, n,
     Notes
     -----
     O(1) per axis: s = (x - start) / step, i = min(floor(s), n - 2), t = s - i (s snaps to a node
-    within 1e-9). The result is sum over the 128 corners of prod_k (t_k or 1 - t_k) times the corner's
-    node values: nested loops over the first five axes with the four (delta_e, phi) corners written out
-    (~0.4 us). Corners of zero weight do not count: if the fast sum is NaN, a careful loop over the
-    corners (enumerated by the bits of c) skips them and returns ``CHOKED`` only for a NaN corner of
-    non-zero weight. No allocation.
+    within 1e-9); then :func:`_corner_sum` over the 128 corners of the cell (~0.25 us per call). Corners of
+    zero weight do not count. No allocation.
     """
     nan = np.nan
     if not (
@@ -526,22 +549,9 @@ def table_lookup_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, start, step, n,
         and math.isfinite(eta_a) and math.isfinite(delta_e) and math.isfinite(phi)
     ):  # fmt: skip
         return nan, nan, nan, nan, nan, nan, NONFINITE
-    i0, t0, st = _locate(h, start[0], step[0], n[0], policy)
-    if st != OK:
-        return nan, nan, nan, nan, nan, nan, st
-    a = us1976_kernel(h)[3]
-    if not a > 0.0:  # altitude outside US-1976 (only reachable with a user table and policy clip)
-        return nan, nan, nan, nan, nan, nan, ABOVE_RANGE if h > 0.0 else BELOW_RANGE
-    i1, t1, st = _locate(v / a, start[1], step[1], n[1], policy)
-    if st != OK:
-        return nan, nan, nan, nan, nan, nan, st
-    i2, t2, st = _locate(alpha / DEG, start[2], step[2], n[2], policy)
-    if st != OK:
-        return nan, nan, nan, nan, nan, nan, st
-    i3, t3, st = _locate(eta_f, start[3], step[3], n[3], policy)
-    if st != OK:
-        return nan, nan, nan, nan, nan, nan, st
-    i4, t4, st = _locate(eta_a, start[4], step[4], n[4], policy)
+    i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, st = _locate_state(
+        h, v, alpha, eta_f, eta_a, start, step, n, policy
+    )
     if st != OK:
         return nan, nan, nan, nan, nan, nan, st
     i5, t5, st = _locate(delta_e / DEG, start[5], step[5], n[5], policy)
@@ -550,68 +560,165 @@ def table_lookup_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, start, step, n,
     i6, t6, st = _locate(phi, start[6], step[6], n[6], policy)
     if st != OK:
         return nan, nan, nan, nan, nan, nan, st
+    return _corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data)
 
-    s5 = n[6]  # C-order strides
-    s4 = s5 * n[5]
-    s3 = s4 * n[4]
-    s2 = s3 * n[3]
-    s1 = s2 * n[2]
-    s0 = s1 * n[1]
-    base = i0 * s0 + i1 * s1 + i2 * s2 + i3 * s3 + i4 * s4 + i5 * s5 + i6
-    # Fast path: nested loops over the first five axes (32 weights built up level by level) and the four
-    # (delta_e, phi) corners written out. Zero-weight corners are not skipped inside the innermost block,
-    # so a NaN there may poison the sum; a NaN result is then settled by the careful corner loop.
-    u00 = (1.0 - t5) * (1.0 - t6)
-    u01 = (1.0 - t5) * t6
-    u10 = t5 * (1.0 - t6)
-    u11 = t5 * t6
-    lift = drag = moment = thrust = n_f = n_a = 0.0
+
+@numba.njit(cache=True)
+def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, policy, out):
+    """Lift, drag, moment and thrust at eta_f = eta_a = 0 for four inputs, sharing one locate.
+
+    The controller's rigid design model (paper Section 4) needs the forces at (delta_e, phi), (0, phi),
+    (delta_e, 0) and (0, 0) for the Eq. (43) control effectiveness relative to zero input. The first five
+    axes are located once (one atmosphere call); each of the four rows is then one :func:`_corner_sum`.
+    On a table whose eta axes are the nodes {0, 1} (:meth:`ForceTable.rigid_slice`) the eta = 0 weights are
+    exactly 0 or 1 and each row visits 32 corners.
+
+    Parameters
+    ----------
+    h, v, alpha, delta_e, phi : float
+        As :func:`table_lookup_kernel`.
+    start, step, n, data, policy
+        As :func:`table_lookup_kernel`.
+    out : ndarray (4, 4)
+        Receives rows (delta_e, phi), (0, phi), (delta_e, 0), (0, 0) of (lift, drag, moment, thrust).
+
+    Returns
+    -------
+    int
+        ``OK`` or the status of the first failing lookup (``out`` then incomplete).
+    """
+    if not (
+        math.isfinite(h) and math.isfinite(v) and math.isfinite(alpha) and math.isfinite(delta_e)
+        and math.isfinite(phi)
+    ):  # fmt: skip
+        return NONFINITE
+    i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, st = _locate_state(h, v, alpha, 0.0, 0.0, start, step, n, policy)
+    if st != OK:
+        return st
+    de_i, de_t, st = _locate(delta_e / DEG, start[5], step[5], n[5], policy)
+    if st != OK:
+        return st
+    de0_i, de0_t, st = _locate(0.0, start[5], step[5], n[5], policy)
+    if st != OK:
+        return st
+    ph_i, ph_t, st = _locate(phi, start[6], step[6], n[6], policy)
+    if st != OK:
+        return st
+    ph0_i, ph0_t, st = _locate(0.0, start[6], step[6], n[6], policy)
+    if st != OK:
+        return st
+    for k in range(4):
+        with_de = k == 0 or k == 2
+        with_ph = k < 2
+        lift, drag, moment, thrust, _, _, st = _corner_sum(
+            i0, i1, i2, i3, i4, de_i if with_de else de0_i, ph_i if with_ph else ph0_i,
+            t0, t1, t2, t3, t4, de_t if with_de else de0_t, ph_t if with_ph else ph0_t, n, data,
+        )  # fmt: skip
+        if st != OK:
+            return st
+        out[k, 0] = lift
+        out[k, 1] = drag
+        out[k, 2] = moment
+        out[k, 3] = thrust
+    return OK
+
+
+@numba.njit(cache=True, fastmath={"contract"})
+def _corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data):
+    """Multilinear value of the six outputs in cell (i0 .. i6) at fractions (t0 .. t6), and a status.
+
+    The sum over the 128 corners of prod_k (t_k or 1 - t_k) times the corner's node values, as nested loops
+    over the first five axes (32 weights built up level by level, zero weights skipped); each block adds
+    its weight times two runs of 12 contiguous floats (nodes (i5, i6), (i5, i6 + 1) and (i5 + 1, i6),
+    (i5 + 1, i6 + 1)), and the (delta_e, phi) bilinear weights are applied once at the end. Offsets are
+    unsigned, so the compiler drops the negative-index wraparound (it cost ~30 % of the loop); FMA
+    contraction is allowed. A NaN in a zero-weight (delta_e, phi) node may poison this sum, so a NaN result
+    is settled by :func:`_corner_sum_careful`, which returns ``CHOKED`` only for a NaN corner of non-zero
+    weight.
+    """
+    zero = np.uint64(0)
+    one = np.uint64(1)
+    s5 = np.uint64(n[6])  # C-order strides in nodes
+    s4 = s5 * np.uint64(n[5])
+    s3 = s4 * np.uint64(n[4])
+    s2 = s3 * np.uint64(n[3])
+    s1 = s2 * np.uint64(n[2])
+    s0 = s1 * np.uint64(n[1])
+    base = (
+        np.uint64(i0) * s0 + np.uint64(i1) * s1 + np.uint64(i2) * s2 + np.uint64(i3) * s3
+        + np.uint64(i4) * s4 + np.uint64(i5) * s5 + np.uint64(i6)
+    )  # fmt: skip
+    p0 = p1 = p2 = p3 = p4 = p5 = p6 = p7 = p8 = p9 = p10 = p11 = 0.0
+    q0 = q1 = q2 = q3 = q4 = q5 = q6 = q7 = q8 = q9 = q10 = q11 = 0.0
     for b0 in range(2):
         w0 = t0 if b0 else 1.0 - t0
         if w0 == 0.0:
             continue
-        o0 = base + b0 * s0
+        o0 = base + (s0 if b0 else zero)
         for b1 in range(2):
             w1 = w0 * (t1 if b1 else 1.0 - t1)
             if w1 == 0.0:
                 continue
-            o1 = o0 + b1 * s1
+            o1 = o0 + (s1 if b1 else zero)
             for b2 in range(2):
                 w2 = w1 * (t2 if b2 else 1.0 - t2)
                 if w2 == 0.0:
                     continue
-                o2 = o1 + b2 * s2
+                o2 = o1 + (s2 if b2 else zero)
                 for b3 in range(2):
                     w3 = w2 * (t3 if b3 else 1.0 - t3)
                     if w3 == 0.0:
                         continue
-                    o3 = o2 + b3 * s3
+                    o3 = o2 + (s3 if b3 else zero)
                     for b4 in range(2):
-                        w4 = w3 * (t4 if b4 else 1.0 - t4)
-                        if w4 == 0.0:
+                        w = w3 * (t4 if b4 else 1.0 - t4)
+                        if w == 0.0:
                             continue
-                        o = o3 + b4 * s4
-                        wa = w4 * u00
-                        wb = w4 * u01
-                        wc = w4 * u10
-                        wd = w4 * u11
-                        o5 = o + s5
-                        lift += (
-                            wa * data[o, 0] + wb * data[o + 1, 0] + wc * data[o5, 0] + wd * data[o5 + 1, 0]
-                        )
-                        drag += (
-                            wa * data[o, 1] + wb * data[o + 1, 1] + wc * data[o5, 1] + wd * data[o5 + 1, 1]
-                        )
-                        moment += (
-                            wa * data[o, 2] + wb * data[o + 1, 2] + wc * data[o5, 2] + wd * data[o5 + 1, 2]
-                        )
-                        thrust += (
-                            wa * data[o, 3] + wb * data[o + 1, 3] + wc * data[o5, 3] + wd * data[o5 + 1, 3]
-                        )
-                        n_f += wa * data[o, 4] + wb * data[o + 1, 4] + wc * data[o5, 4] + wd * data[o5 + 1, 4]
-                        n_a += wa * data[o, 5] + wb * data[o + 1, 5] + wc * data[o5, 5] + wd * data[o5 + 1, 5]
+                        p = o3 + (s4 if b4 else zero)
+                        q = p + s5
+                        p0 += w * data[p, 0]
+                        p1 += w * data[p, 1]
+                        p2 += w * data[p, 2]
+                        p3 += w * data[p, 3]
+                        p4 += w * data[p, 4]
+                        p5 += w * data[p, 5]
+                        p6 += w * data[p + one, 0]
+                        p7 += w * data[p + one, 1]
+                        p8 += w * data[p + one, 2]
+                        p9 += w * data[p + one, 3]
+                        p10 += w * data[p + one, 4]
+                        p11 += w * data[p + one, 5]
+                        q0 += w * data[q, 0]
+                        q1 += w * data[q, 1]
+                        q2 += w * data[q, 2]
+                        q3 += w * data[q, 3]
+                        q4 += w * data[q, 4]
+                        q5 += w * data[q, 5]
+                        q6 += w * data[q + one, 0]
+                        q7 += w * data[q + one, 1]
+                        q8 += w * data[q + one, 2]
+                        q9 += w * data[q + one, 3]
+                        q10 += w * data[q + one, 4]
+                        q11 += w * data[q + one, 5]
+    u00 = (1.0 - t5) * (1.0 - t6)
+    u01 = (1.0 - t5) * t6
+    u10 = t5 * (1.0 - t6)
+    u11 = t5 * t6
+    lift = u00 * p0 + u01 * p6 + u10 * q0 + u11 * q6
+    drag = u00 * p1 + u01 * p7 + u10 * q1 + u11 * q7
+    moment = u00 * p2 + u01 * p8 + u10 * q2 + u11 * q8
+    thrust = u00 * p3 + u01 * p9 + u10 * q3 + u11 * q9
+    n_f = u00 * p4 + u01 * p10 + u10 * q4 + u11 * q10
+    n_a = u00 * p5 + u01 * p11 + u10 * q5 + u11 * q11
     if math.isnan(lift + drag + moment + thrust + n_f + n_a):
-        return _corner_sum_careful(base, s0, s1, s2, s3, s4, s5, t0, t1, t2, t3, t4, t5, t6, data)
+        k5 = n[6]  # C-order strides in nodes
+        k4 = k5 * n[5]
+        k3 = k4 * n[4]
+        k2 = k3 * n[3]
+        k1 = k2 * n[2]
+        k0 = k1 * n[1]
+        node = i0 * k0 + i1 * k1 + i2 * k2 + i3 * k3 + i4 * k4 + i5 * k5 + i6
+        return _corner_sum_careful(node, k0, k1, k2, k3, k4, k5, t0, t1, t2, t3, t4, t5, t6, data)
     return lift, drag, moment, thrust, n_f, n_a, OK
 
 
@@ -786,7 +893,7 @@ class ForceTable:
 
     def _coordinates(self, state: tuple[float, ...]) -> tuple[float, ...]:
         h, v, alpha, eta_f, eta_a, delta_e, phi = state
-        a = us1976_kernel(h)[3]
+        a = speed_of_sound_kernel(h)
         return h, v / a, alpha / DEG, eta_f, eta_a, delta_e / DEG, phi
 
     def _raise(self, status: int, state: tuple[float, ...], flag: int) -> None:
@@ -1070,7 +1177,7 @@ def _agrees_with_model(
     for flat in np.unique(np.linspace(first, first + count - 1, 16).astype(np.int64)):
         idx = np.unravel_index(int(flat), grid.shape)
         x = [grid.start[k] + int(idx[k]) * grid.step[k] for k in range(_N_AXES)]
-        v = x[1] * us1976_kernel(x[0])[3]
+        v = x[1] * speed_of_sound_kernel(x[0])
         *out, st = forces_kernel(x[0], v, x[2] * DEG, x[3], x[4], x[5] * DEG, x[6], model.params, no_diag)
         if int(status[flat]) != st and not (st == OK and status[flat] == -1):
             return False
