@@ -9,7 +9,7 @@ from scipy.integrate import solve_ivp
 from ahv.atmosphere import us1976
 from ahv.dynamics import DynamicModel, DynamicsOptions, S
 from ahv.dynamics.actuators import ActuatorParams, actuator_rhs_kernel
-from ahv.dynamics.eom import DP
+from ahv.dynamics.eom import DP, design_forces_at, forces_at
 from ahv.errors import ConfigError, NonFiniteInputError, ThermalChokingError
 
 D2R = math.pi / 180
@@ -159,3 +159,23 @@ def test_actuator_params_validation():
         ActuatorParams(phi_min=0.6)
     with pytest.raises(ConfigError, match="omega_e"):
         ActuatorParams(omega_e=-1.0)
+
+
+def test_design_forces_are_four_evaluations_at_eta_zero():
+    """The controller's design-model forces (paper Eq. 43 rows (de, phi), (0, phi), (de, 0), (0, 0)) equal
+    four force evaluations of the rigid model at eta = eta-dot = 0, with the Eq. (59) factors applied."""
+    design = DynamicModel("rigid", perturbation=(0.8, 1.2, 1.1))
+    out = np.empty((4, 4))
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        x = X.copy()
+        x[S.V] = rng.uniform(7.0, 9.0) * us1976(26_000.0).speed_of_sound
+        x[S.ALPHA] = rng.uniform(-1.0, 5.0) * D2R
+        x[S.Q] = rng.uniform(-0.05, 0.05)
+        de, phi = rng.uniform(-15.0, 15.0) * D2R, rng.uniform(0.05, 0.5)
+        assert design_forces_at(x, de, phi, design.force_model.params, design.dp, *design.tab, out) == 0
+        xr = x.copy()
+        xr[S.ETA_F :] = 0.0
+        for k, u in enumerate(((de, phi), (0.0, phi), (de, 0.0), (0.0, 0.0))):
+            ref = forces_at(xr, np.array(u), design.force_model.params, design.dp, *design.tab)
+            np.testing.assert_allclose(out[k], ref[:4], rtol=1e-12)

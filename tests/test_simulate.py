@@ -115,7 +115,7 @@ def test_rk4_matches_dop853_on_a_smooth_segment():
 
     ref = solve_ivp(f, (0.0, 2.0), z0, method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
     z = z0.copy()
-    work = [np.empty(N_Z) for _ in range(5)]
+    work = [np.empty(N_Z) for _ in range(3)]
     dt = 1e-3
     for k in range(2000):
         assert rk4_step(2, z, cmd, k * dt, dt, *args, *work) == 0
@@ -195,3 +195,25 @@ def test_plant_dispersions_and_initial_offsets_reach_the_plant():
     assert heavy["lift"][0] == pytest.approx(1.05 * nominal["lift"][0], rel=1e-12)
     assert heavy["thrust"][0] == pytest.approx(1.05 * nominal["thrust"][0], rel=1e-12)
     assert heavy.status == "ok" and not np.allclose(heavy["V"], nominal["V"])
+
+
+def test_plant_trim_is_computed_once_per_force_model_and_condition(monkeypatch):
+    """Campaign workers reuse the deterministic plant trim; a new force model or condition trims again."""
+    import ahv.sim.simulate as sim_mod
+    from ahv.forces.model import ForceModel
+
+    calls = []
+    real_trim = sim_mod.trim
+    monkeypatch.setattr(sim_mod, "trim", lambda *a, **k: calls.append(a[1:]) or real_trim(*a, **k))
+    monkeypatch.setattr(sim_mod, "_TRIMS", {})
+    fm = ForceModel()
+    base = direct("fig3", duration_s=0.05)
+    first = simulate(base, force_model=fm)
+    again = simulate(base, force_model=fm)
+    assert len(calls) == 1
+    np.testing.assert_array_equal(first["V"], again["V"])
+    simulate(base, force_model=ForceModel())
+    assert len(calls) == 2
+    faster = base.model_copy(update={"flight": base.flight.model_copy(update={"mach": 8.2})})
+    assert simulate(faster, force_model=fm)["V"][0] > first["V"][0]
+    assert len(calls) == 3

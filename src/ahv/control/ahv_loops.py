@@ -27,7 +27,7 @@ import numba
 import numpy as np
 
 from ahv.control.smc import surface_rate, tsmc_control
-from ahv.dynamics.eom import DP, N_STATES, S, forces_at
+from ahv.dynamics.eom import DP, S, design_forces_at
 from ahv.errors import NONFINITE, OK
 
 CP = IntEnum(
@@ -71,7 +71,7 @@ def _guard(value, floor):
 
 @numba.njit(cache=True)
 def controller_kernel(
-    x, xa, c, v_c, v_c_dot, a_c, a_c_dot, first, cp, fp, dpd, ts, tst, tn, td, cdot, cmd, diag
+    x, xa, c, v_c, v_c_dot, a_c, a_c_dot, first, cp, fp, dpd, ts, tst, tn, td, cdot, cmd, diag, work=None
 ):  # fmt: skip
     """One sample of the Section 4 controller.
 
@@ -99,6 +99,8 @@ def controller_kernel(
         Receives (delta_e_c [rad], Phi_c).
     diag : ndarray
         Receives :data:`CONTROLLER_DIAG`.
+    work : ndarray (4, 4), optional
+        Scratch for the design-model forces (allocated when not given; a loop passes one).
 
     Returns
     -------
@@ -108,30 +110,23 @@ def controller_kernel(
     v, alpha, q, h, theta = x[S.V], x[S.ALPHA], x[S.Q], x[S.H], x[S.THETA]
     de = _guard(xa[0], cp[CP.DE_SECANT_MIN])
     ph = _guard(xa[2], cp[CP.PHI_SECANT_MIN])
-    xd = np.zeros(N_STATES)
-    xd[S.V], xd[S.ALPHA], xd[S.Q], xd[S.H], xd[S.THETA] = v, alpha, q, h, theta
+    if work is None:
+        work = np.empty((4, 4))
+    st = design_forces_at(x, de, ph, fp, dpd, ts, tst, tn, td, work)  # rows (de,ph), (0,ph), (de,0), (0,0)
+    if st != OK:
+        return st
     m, iy, g = dpd[DP.M], dpd[DP.IY], dpd[DP.G]
     ca = math.cos(alpha)
-    u = np.empty(2)
-    gv = np.empty(4)  # g_V = (T cos a - D)/m and g_q = M/Iy at (de, ph), (0, ph), (de, 0), (0, 0)
-    gq = np.empty(4)
-    lift1 = 0.0
-    thrust1 = 0.0
-    for k in range(4):
-        u[0] = de if k == 0 or k == 2 else 0.0
-        u[1] = ph if k < 2 else 0.0
-        lift, drag, mom, thrust, _, _, st = forces_at(xd, u, fp, dpd, ts, tst, tn, td)
-        if st != OK:
-            return st
-        gv[k] = (thrust * ca - drag) / m
-        gq[k] = mom / iy
-        if k == 0:
-            lift1, thrust1 = lift, thrust
+    # g_V = (T cos a - D)/m and g_q = M/Iy in the four rows
+    gv0, gv1 = (work[0, 3] * ca - work[0, 1]) / m, (work[1, 3] * ca - work[1, 1]) / m
+    gv2, gv3 = (work[2, 3] * ca - work[2, 1]) / m, (work[3, 3] * ca - work[3, 1]) / m
+    gq0, gq1, gq2, gq3 = work[0, 2] / iy, work[1, 2] / iy, work[2, 2] / iy, work[3, 2] / iy
+    lift1, thrust1 = work[0, 0], work[0, 3]
     gamma = theta - alpha
-    g_v = (gv[0] - gv[2]) / ph  # Eq. (43), relative to zero input
-    f_v = -g * math.sin(gamma) + gv[3] + (gv[0] - gv[1]) / de * xa[0]  # F_V of Eq. (44)
-    g_q = (gq[0] - gq[1]) / de
-    f_q = gq[3] + (gq[0] - gq[2]) / ph * xa[2]  # F_q of Eq. (45)
+    g_v = (gv0 - gv2) / ph  # Eq. (43), relative to zero input
+    f_v = -g * math.sin(gamma) + gv3 + (gv0 - gv1) / de * xa[0]  # F_V of Eq. (44)
+    g_q = (gq0 - gq1) / de
+    f_q = gq3 + (gq0 - gq2) / ph * xa[2]  # F_q of Eq. (45)
     grav = g * math.sin(gamma) if dpd[DP.ALPHA_GRAVITY_PAPER] > 0.5 else g * math.cos(gamma)
     centripetal = v * math.cos(gamma) / (dpd[DP.R_E] + h)
     f_alpha = -(lift1 + thrust1 * math.sin(alpha)) / (m * v) + grav / v - centripetal  # Eq. (35)

@@ -35,8 +35,8 @@ import numpy as np
 
 from ahv.constants import G0, R_EARTH_US76
 from ahv.errors import NONFINITE, OK, ConfigError
-from ahv.forces.model import forces_rates_kernel
-from ahv.table import table_lookup_kernel
+from ahv.forces.model import design_forces_kernel, forces_rates_kernel
+from ahv.table import design_lookup_kernel, table_lookup_kernel
 
 STATE_NAMES = ("V", "alpha", "q", "h", "theta", "eta_f", "eta_f_dot", "eta_a", "eta_a_dot")
 STATE_UNITS = ("m/s", "rad", "rad/s", "m", "rad", "-", "1/s", "-", "1/s")
@@ -87,7 +87,7 @@ DP = IntEnum(
 N_DP = len(DP)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data):
     """(L, D, M_y, T, N_f, N_a, status) at state ``x`` and input ``u``, scaled by the Eq. (59) factors."""
     if dp[DP.FORCE_SOURCE] > 0.5:
@@ -108,42 +108,59 @@ def forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data):
 
 
 @numba.njit(cache=True)
-def _solve5_rows(w):
-    """Solve the 5x5 system in rows 0-4 of ``w`` for the right-hand side in row 5 (overwritten by x).
+def design_forces_at(x, delta_e, phi, fp, dp, tab_start, tab_step, tab_n, tab_data, out):
+    """Rigid design-model forces at eta = 0 for the four inputs of the paper's Eq. (43).
 
-    Gaussian elimination with partial pivoting, hand-written: LAPACK's call overhead from numba is ~10x the
-    arithmetic of a 5x5 solve, and indexing one work array avoids allocating or slicing per call.
+    Writes rows (delta_e, phi), (0, phi), (delta_e, 0), (0, 0) of (L, D, M_y, T) into ``out`` (4, 4),
+    scaled like :func:`forces_at`, and returns a status. Reads V, alpha, q, h of ``x``. With the table as
+    the source, one shared locate (:func:`ahv.table.design_lookup_kernel`); directly, one airframe
+    evaluation with the engine and elevator twice (:func:`ahv.forces.model.design_forces_kernel`).
     """
-    n = 5
-    for k in range(n):
-        piv = k
-        for i in range(k + 1, n):
-            if abs(w[i, k]) > abs(w[piv, k]):
-                piv = i
-        if piv != k:
-            for j in range(n):
-                w[k, j], w[piv, j] = w[piv, j], w[k, j]
-            w[5, k], w[5, piv] = w[5, piv], w[5, k]
-        for i in range(k + 1, n):
-            f = w[i, k] / w[k, k]
-            for j in range(k, n):
-                w[i, j] -= f * w[k, j]
-            w[5, i] -= f * w[5, k]
-    for i in range(n - 1, -1, -1):
-        acc = w[5, i]
-        for j in range(i + 1, n):
-            acc -= w[i, j] * w[5, j]
-        w[5, i] = acc / w[i, i]
+    if dp[DP.FORCE_SOURCE] > 0.5:
+        st = design_lookup_kernel(
+            x[S.H], x[S.V], x[S.ALPHA], delta_e, phi, tab_start, tab_step, tab_n, tab_data,
+            int(dp[DP.TABLE_POLICY]), out,
+        )  # fmt: skip
+        if st != OK:
+            return st
+    else:  # the engine and the elevator are additive: the shared airframe is computed once
+        st = design_forces_kernel(x[S.H], x[S.V], x[S.ALPHA], delta_e, phi, x[S.Q], fp, out)
+        if st != OK:
+            return st
+    k = dp[DP.K_RHO]
+    for i in range(4):
+        out[i, 0] *= k
+        out[i, 1] *= k * dp[DP.K_D]
+        out[i, 2] *= k * dp[DP.K_M]
+        out[i, 3] *= k * dp[DP.K_T]
+    return OK
 
 
 @numba.njit(cache=True)
+def _solve_strong(m, iy_eta, lam, lf, la, pf, pa, r0, r1, r2, r3, r4):
+    """(U', W', q', eta_f'', eta_a'') from the 5x5 system of Eq. (2) (MODEL_NOTES §5.3), in closed form.
+
+    Rows: m U' + lam q' = r0;  m W' + lf ef'' + la ea'' = r1;  lam U' + I q' - pf ef'' - pa ea'' = r2;
+    lf W' - pf q' + ef'' = r3;  la W' - pa q' + ea'' = r4  (I = Iy + eta_f^2 + eta_a^2). The modal rows give
+    ef'' and ea'' in W' and q'; eliminating them and U' leaves a symmetric 2x2 system in (W', q'). Block
+    elimination with the pivot m, then the 2x2 Schur complement, is exact algebra for any non-singular
+    matrix and stable for the (positive definite) physical mass matrix; it replaces a pivoted 5x5
+    elimination at a fraction of the cost.
+    """
+    k = lf * pf + la * pa
+    a11 = m - lf * lf - la * la
+    a22 = iy_eta - pf * pf - pa * pa - lam * lam / m
+    b1 = r1 - lf * r3 - la * r4
+    b2 = r2 + pf * r3 + pa * r4 - lam * r0 / m
+    det = a11 * a22 - k * k
+    wdot = (b1 * a22 - k * b2) / det
+    qdot = (a11 * b2 - k * b1) / det
+    udot = (r0 - lam * qdot) / m
+    return udot, wdot, qdot, r3 - lf * wdot + pf * qdot, r4 - la * wdot + pa * qdot
+
+
+@numba.njit(cache=True, inline="always")
 def rhs_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out):
-    """State derivative (see :func:`rhs_work_kernel`), allocating its own work space."""
-    return rhs_work_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out, np.empty((6, 5)))
-
-
-@numba.njit(cache=True)
-def rhs_work_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out, work):
     """State derivative of the rigid (0), weak (1) or strong (2) model; writes ``out``, returns a status.
 
     Parameters
@@ -162,13 +179,12 @@ def rhs_work_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, o
         Force-table axes and data (empty arrays with the direct force source).
     out : ndarray (9,)
         Receives dx/dt.
-    work : ndarray (6, 5)
-        Scratch space for the strong model's linear system (callers in a loop pass one, to avoid allocation).
 
     Notes
     -----
     Rigid, paper Eq. (33) with the g cos(gamma)/V correction; weak, Eq. (1); strong, Eq. (2)-(4) solved as
-    the 5x5 linear system of MODEL_NOTES §5.3 for (U-dot, W-dot, q-dot, eta_f-ddot, eta_a-ddot).
+    the 5x5 linear system of MODEL_NOTES §5.3 for (U-dot, W-dot, q-dot, eta_f-ddot, eta_a-ddot)
+    (:func:`_solve_strong`). No allocation.
     """
     for i in range(N_STATES):
         if not math.isfinite(x[i]):
@@ -224,38 +240,21 @@ def rhs_work_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, o
     lf, la = dp[DP.LAMBDA_F], dp[DP.LAMBDA_A]
     pf, pa = dp[DP.PSI_F], dp[DP.PSI_A]
     lam = la * eta_a + lf * eta_f
-    for i in range(5):  # rows 0-4: the matrix, row 5: the right-hand side (no views: they cost)
-        for j in range(5):
-            work[i, j] = 0.0
-    work[0, 0] = m
-    work[0, 2] = lam
-    work[1, 1] = m
-    work[1, 3] = lf
-    work[1, 4] = la
-    work[2, 0] = lam
-    work[2, 2] = dp[DP.IY] + eta_a * eta_a + eta_f * eta_f
-    work[2, 3] = -pf
-    work[2, 4] = -pa
-    work[3, 1] = lf
-    work[3, 2] = -pf
-    work[3, 3] = 1.0
-    work[4, 1] = la
-    work[4, 2] = -pa
-    work[4, 4] = 1.0
-    work[5, 0] = fx - m * q * ww - 2.0 * q * (la * eta_a_dot + lf * eta_f_dot)
-    work[5, 1] = fz + m * q * uu + q * q * lam
-    work[5, 2] = mom - q * ww * lam - 2.0 * q * (eta_a * eta_a_dot + eta_f * eta_f_dot)
-    work[5, 3] = n_f + q * uu * lf - 2.0 * zf * wf * eta_f_dot - (wf * wf - q * q) * eta_f
-    work[5, 4] = n_a + q * uu * la - 2.0 * za * wa * eta_a_dot - (wa * wa - q * q) * eta_a
-    _solve5_rows(work)
-    udot, wdot = work[5, 0], work[5, 1]
+    udot, wdot, qdot, ef_dd, ea_dd = _solve_strong(
+        m, dp[DP.IY] + eta_a * eta_a + eta_f * eta_f, lam, lf, la, pf, pa,
+        fx - m * q * ww - 2.0 * q * (la * eta_a_dot + lf * eta_f_dot),
+        fz + m * q * uu + q * q * lam,
+        mom - q * ww * lam - 2.0 * q * (eta_a * eta_a_dot + eta_f * eta_f_dot),
+        n_f + q * uu * lf - 2.0 * zf * wf * eta_f_dot - (wf * wf - q * q) * eta_f,
+        n_a + q * uu * la - 2.0 * za * wa * eta_a_dot - (wa * wa - q * q) * eta_a,
+    )  # fmt: skip
     out[S.V] = (uu * udot + ww * wdot) / v  # paper Eq. (4)
     out[S.ALPHA] = (uu * wdot - ww * udot) / (v * v)
-    out[S.Q] = work[5, 2]
+    out[S.Q] = qdot
     out[S.ETA_F] = eta_f_dot
-    out[S.ETA_F_DOT] = work[5, 3]
+    out[S.ETA_F_DOT] = ef_dd
     out[S.ETA_A] = eta_a_dot
-    out[S.ETA_A_DOT] = work[5, 4]
+    out[S.ETA_A_DOT] = ea_dd
     return OK
 
 

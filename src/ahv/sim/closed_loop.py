@@ -24,7 +24,7 @@ import numpy as np
 
 from ahv.control.ahv_loops import CONTROLLER_DIAG, N_C, C, controller_kernel
 from ahv.dynamics.actuators import actuator_rhs_kernel
-from ahv.dynamics.eom import N_STATES, S, forces_at, rhs_work_kernel
+from ahv.dynamics.eom import N_STATES, S, forces_at, rhs_kernel
 from ahv.errors import DIVERGED, NONFINITE, OK
 
 CHANNELS = (
@@ -71,19 +71,18 @@ def command_at(t, base, profile):
     return value, rate
 
 
-@numba.njit(cache=True)
-def _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, dz, work=None):
+@numba.njit(cache=True, inline="always")
+def _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, dz, u=None):
     """dz/dt of plant + actuators for held actuator commands ``cmd``; returns the plant status.
 
-    ``work`` (7, 5): scratch space (row 6 holds the plant input); allocated when not given. The plant reads
-    ``z[:9]`` and the actuators ``z[9:13]`` in place: slicing per stage costs more than the arithmetic.
+    ``u`` (2,): scratch for the plant input (allocated when not given). The plant reads ``z[:9]`` and the
+    actuators ``z[9:13]`` in place: slicing per stage costs more than the arithmetic.
     """
-    if work is None:
-        work = np.empty((7, 5))
-    u = work[6]
+    if u is None:
+        u = np.empty(2)
     u[0] = z[N_STATES]
     u[1] = z[N_STATES + 2]
-    st = rhs_work_kernel(model, z, u, fp, dp, ts, tst, tn, td, dz, work)
+    st = rhs_kernel(model, z, u, fp, dp, ts, tst, tn, td, dz)
     if st != OK:
         return st
     if dist[0] > 0.5:  # paper Eq. (57)-(58): additive on alpha-dot [rad/s] and q-dot [rad/s^2]
@@ -94,41 +93,38 @@ def _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, dz, work=No
 
 
 @numba.njit(cache=True)
-def rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, k1, k2, k3, k4, zt, work=None):
+def rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, acc, k, zt, u=None):
     """One classical RK4 step of plant + actuators with the actuator commands ``cmd`` held; updates ``z``.
 
-    ``k1`` .. ``k4`` and ``zt`` are work arrays of length N_Z, ``work`` a (7, 5) scratch array. Returns the
-    first non-OK plant status (``z`` is then left unchanged).
+    ``acc``, ``k`` and ``zt`` are work arrays of length N_Z, ``u`` a (2,) scratch array. Returns the first
+    non-OK plant status (``z`` is then left unchanged).
     """
-    if work is None:
-        work = np.empty((7, 5))
-    st = _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, k1, work)
-    if st != OK:
-        return st
+    if u is None:
+        u = np.empty(2)
+    # one loop over the stages, so the inlined right-hand side is compiled once, not four times; ``acc``
+    # sums k1 + 2 k2 + 2 k3 + k4 in the order the closed formula evaluates it
     for i in range(N_Z):
-        zt[i] = z[i] + 0.5 * dt * k1[i]
-    st = _derivative(model, zt, cmd, t + 0.5 * dt, fp, dp, ap, dist, ts, tst, tn, td, k2, work)
-    if st != OK:
-        return st
+        zt[i] = z[i]
+        acc[i] = 0.0
+    for stage in range(4):
+        tk = t if stage == 0 else (t + dt if stage == 3 else t + 0.5 * dt)
+        st = _derivative(model, zt, cmd, tk, fp, dp, ap, dist, ts, tst, tn, td, k, u)
+        if st != OK:
+            return st
+        weight = 1.0 if stage == 0 or stage == 3 else 2.0
+        h = 0.5 * dt if stage < 2 else dt
+        for i in range(N_Z):
+            acc[i] += weight * k[i]
+            zt[i] = z[i] + h * k[i]
     for i in range(N_Z):
-        zt[i] = z[i] + 0.5 * dt * k2[i]
-    st = _derivative(model, zt, cmd, t + 0.5 * dt, fp, dp, ap, dist, ts, tst, tn, td, k3, work)
-    if st != OK:
-        return st
-    for i in range(N_Z):
-        zt[i] = z[i] + dt * k3[i]
-    st = _derivative(model, zt, cmd, t + dt, fp, dp, ap, dist, ts, tst, tn, td, k4, work)
-    if st != OK:
-        return st
-    for i in range(N_Z):
-        z[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        z[i] += dt / 6.0 * acc[i]
     return OK
 
 
 @numba.njit(cache=True)
 def run_kernel(
     model, z0, c0, n_steps, dt, save_every, v_base, v_profile, a_base, a_profile, tau_pre,
-    cp, fp, dp, dpd, ap, dist, ts, tst, tn, td, out,
+    cp, fp, dp, dpd, ap, dist, ts, tst, tn, td, dts, dtst, dtn, dtd, out,
 ):  # fmt: skip
     """Integrate the closed loop for ``n_steps`` steps of ``dt``; write rows of :data:`CHANNELS` into ``out``.
 
@@ -156,7 +152,10 @@ def run_kernel(
         (enabled, alpha amplitude [rad/s], alpha omega [rad/s], q amplitude [rad/s^2], q omega [rad/s],
         alpha phase [rad], q phase [rad]).
     ts, tst, tn, td : ndarray
-        Force-table arrays (empty for the direct source).
+        The plant's force-table arrays (empty for the direct source).
+    dts, dtst, dtn, dtd : ndarray
+        The design model's force-table arrays: the plant table's eta = 0 slice
+        (:meth:`ahv.table.ForceTable.rigid_slice`; 32 instead of 128 corners per lookup), or empty.
     out : ndarray (n_rows, N_CHANNELS)
         Receives the saved rows.
 
@@ -173,14 +172,12 @@ def run_kernel(
     c = c0.copy()
     k1 = np.empty(N_Z)
     k2 = np.empty(N_Z)
-    k3 = np.empty(N_Z)
-    k4 = np.empty(N_Z)
     zt = np.empty(N_Z)
-    work = np.empty((7, 5))
+    u = np.empty(2)
+    cwork = np.empty((4, 4))
     cdot = np.zeros(N_C)
     cmd = np.zeros(2)
     diag = np.zeros(_NDIAG)
-    u = np.empty(2)
     vf, vf_dot = command_at(0.0, v_base, v_profile)
     af, af_dot = command_at(0.0, a_base, a_profile)
     decay = math.exp(-dt / tau_pre) if tau_pre > 0.0 else 0.0
@@ -209,7 +206,7 @@ def run_kernel(
         ):
             return rows, DIVERGED, step
         st = controller_kernel(z[:N_STATES], z[N_STATES:], c, vf, vf_dot, af, af_dot, step == 0, cp, fp, dpd,
-                               ts, tst, tn, td, cdot, cmd, diag)  # fmt: skip
+                               dts, dtst, dtn, dtd, cdot, cmd, diag, cwork)  # fmt: skip
         if st != OK:
             return rows, st, step
         if step % save_every == 0:
@@ -232,7 +229,7 @@ def run_kernel(
             rows += 1
         if step == n_steps:
             break
-        st = rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, k1, k2, k3, k4, zt, work)
+        st = rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, k1, k2, zt, u)
         if st != OK:
             return rows, st, step
         # project the actuator positions onto their limits (RK4 can step a hair past a stop)

@@ -73,6 +73,29 @@ def _profile(segments, scale: float) -> np.ndarray:
     return np.array(rows, dtype=np.float64).reshape(-1, 4)
 
 
+_TRIMS: dict[tuple, tuple] = {}
+_TRIMS_MAX = 32
+
+
+def _plant_trim(model: str, fm, table, mach: float, altitude_m: float):
+    """The plant's nominal trim, memoised per (model, force model, table, flight condition).
+
+    A campaign simulates one scenario hundreds of times with the same force model and table; the trim is
+    deterministic and the dispersions act after it (on the plant parameters and the initial state), so it
+    is computed once per worker. Entries hold their force model and table, so an id is never reused while
+    its entry lives.
+    """
+    key = (model, id(fm), id(table), float(mach), float(altitude_m))
+    hit = _TRIMS.get(key)
+    if hit is not None and hit[0] is fm and hit[1] is table:
+        return hit[2]
+    op = trim(DynamicModel(model, fm, table=table), mach, altitude_m)
+    if len(_TRIMS) >= _TRIMS_MAX:
+        _TRIMS.pop(next(iter(_TRIMS)))
+    _TRIMS[key] = (fm, table, op)
+    return op
+
+
 def simulate(scenario, *, force_model=None, table=None, progress: bool = False):
     """Run ``scenario`` (a :class:`~ahv.sim.scenario.Scenario`); return a :class:`~ahv.sim.results.SimResult`.
 
@@ -111,7 +134,7 @@ def simulate(scenario, *, force_model=None, table=None, progress: bool = False):
         plant.dp[DP.K_RHO] = pl.density_factor
     # the controller's rigid design model (eta = 0): through the table's eta = 0 slice, 4x fewer corners
     design = DynamicModel("rigid", fm, table=tab.rigid_slice() if tab is not None else None)
-    op = trim(DynamicModel(scenario.model, fm, table=tab), scenario.flight.mach, scenario.flight.altitude_m)
+    op = _plant_trim(scenario.model, fm, tab, scenario.flight.mach, scenario.flight.altitude_m)
     act = ActuatorParams()
     z0 = np.zeros(N_Z)
     z0[:N_STATES] = op.x
@@ -140,7 +163,7 @@ def simulate(scenario, *, force_model=None, table=None, progress: bool = False):
         float(op.x[S.V]), _profile(scenario.commands.velocity, 1.0),
         float(op.x[S.ALPHA]), _profile(scenario.commands.alpha, DEG),
         scenario.commands.prefilter_time_constant_s,
-        cp, fm.params, plant.dp, design.dp, act.to_array(), dist, *plant.tab, out,
+        cp, fm.params, plant.dp, design.dp, act.to_array(), dist, *plant.tab, *design.tab, out,
     )  # fmt: skip
     if status == OK:
         kind, message = "ok", ""
