@@ -483,3 +483,33 @@ def test_design_lookup_equals_four_lookups_at_eta_zero(coarse):
     v = 8.0 * us1976_kernel(26_000.0)[3]
     assert design_lookup_kernel(26_000.0, v, np.nan, 0.1, 0.2, *coarse.kernel_arrays, 0, out) != OK
     assert design_lookup_kernel(90_000.0, v, 0.01, 0.1, 0.2, *coarse.kernel_arrays, 0, out) != OK
+
+
+def test_corner_cache_gives_the_uncached_lookup(coarse):
+    """With a corner cache (what the integrator passes) the lookup equals the plain one to rounding, through
+    cell changes, node hits, choked corners of zero and non-zero weight, and out-of-range states."""
+    from ahv.table import new_corner_cache
+
+    rng = np.random.default_rng(3)
+    box = {a: (lo, hi) for a, lo, hi in zip(AXIS_NAMES, coarse.grid.start, coarse.grid.stop, strict=True)}
+    coords = _random_coords(rng, box, 400)
+    coords = np.repeat(coords, 2, axis=0)  # each state twice: a cache hit after every miss
+    coords[1::2, 2] += 1e-3  # (a nearby state in the same cell)
+    choked = np.flatnonzero(coarse.status == CHOKED)
+    for flat in choked[:20]:  # a choked node itself, and half a step off it
+        idx = np.unravel_index(flat, coarse.grid.shape)
+        node = np.array([coarse.grid.nodes(a)[i] for a, i in zip(AXIS_NAMES, idx, strict=True)])
+        off = node.copy()
+        off[6] -= 0.5 * coarse.grid.step[6]
+        coords = np.vstack([coords, node, off])
+    coords = np.vstack([coords, coords[:5] + 1e6])  # out of range
+    cache = new_corner_cache()
+    seen = set()
+    for c in coords:
+        plain = table_lookup_kernel(*_state(c), *coarse.kernel_arrays, POLICY_ERROR)
+        cached = table_lookup_kernel(*_state(c), *coarse.kernel_arrays, POLICY_ERROR, cache)
+        assert cached[6] == plain[6]
+        seen.add(plain[6])
+        if plain[6] == OK:
+            np.testing.assert_allclose(cached[:6], plain[:6], rtol=1e-13, atol=1e-9)
+    assert {OK, CHOKED} <= seen and len(seen) >= 3

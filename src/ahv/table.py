@@ -504,7 +504,9 @@ def _locate_state(h, v, alpha, eta_f, eta_a, start, step, n, policy):
 
 
 @numba.njit(cache=True, fastmath={"contract"}, inline="always")
-def table_lookup_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, start, step, n, data, policy=POLICY_ERROR):
+def table_lookup_kernel(
+    h, v, alpha, eta_f, eta_a, delta_e, phi, start, step, n, data, policy=POLICY_ERROR, cache=None
+):  # fmt: skip
     """Multilinear lookup of the six forces at one state (compiled; never raises).
 
     Parameters
@@ -527,6 +529,9 @@ def table_lookup_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, start, step, n,
         Node values, flat index in C order of the axes.
     policy : int
         :data:`POLICY_ERROR` (default) or :data:`POLICY_CLIP`.
+    cache : ndarray of float64, shape (CORNER_CACHE_SIZE,), optional
+        The corners of the last cell looked up (:func:`new_corner_cache`): a caller that looks up many
+        nearby states (an integrator) passes one, and the corners are gathered only when the cell changes.
 
     Returns
     -------
@@ -540,8 +545,8 @@ def table_lookup_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, start, step, n,
     Notes
     -----
     O(1) per axis: s = (x - start) / step, i = min(floor(s), n - 2), t = s - i (s snaps to a node
-    within 1e-9); then :func:`_corner_sum` over the 128 corners of the cell (~0.25 us per call). Corners of
-    zero weight do not count. No allocation.
+    within 1e-9); then :func:`_corner_sum` over the 128 corners of the cell (~0.25 us per call), or with a
+    cache :func:`_cached_corner_sum`. Corners of zero weight do not count. No allocation.
     """
     nan = np.nan
     if not (
@@ -560,7 +565,65 @@ def table_lookup_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, start, step, n,
     i6, t6, st = _locate(phi, start[6], step[6], n[6], policy)
     if st != OK:
         return nan, nan, nan, nan, nan, nan, st
-    return _corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data)
+    if cache is None:
+        return _corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data)
+    return _cached_corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data, cache)
+
+
+CORNER_CACHE_SIZE = 1 + (_N_OUT + 1) * _N_CORNERS
+"""Length of a corner cache: the cell's node index, its 128 corners output-major, 128 weights."""
+
+
+def new_corner_cache() -> np.ndarray:
+    """An empty corner cache for :func:`table_lookup_kernel` (it holds no cell yet)."""
+    return np.full(CORNER_CACHE_SIZE, -1.0)
+
+
+@numba.njit(cache=True, fastmath={"contract", "reassoc"})
+def _cached_corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data, cache):
+    """:func:`_corner_sum` through a cache of the cell's corners (same value to rounding).
+
+    When the cell differs from the cached one, its 128 corners are gathered output-major into ``cache``;
+    the 128 tensor-product weights and six dot products then run over contiguous memory, which the compiler
+    vectorises (reassociation allowed; measured ~2x faster than the scattered sum when the cell repeats, as
+    it does from step to step of an integrator). A NaN result is settled by :func:`_corner_sum_careful`.
+    """
+    k5 = n[6]  # C-order strides in nodes
+    k4 = k5 * n[5]
+    k3 = k4 * n[4]
+    k2 = k3 * n[3]
+    k1 = k2 * n[2]
+    k0 = k1 * n[1]
+    node = i0 * k0 + i1 * k1 + i2 * k2 + i3 * k3 + i4 * k4 + i5 * k5 + i6
+    nc = _N_CORNERS
+    if cache[0] != node:
+        for c in range(nc):  # corner c takes the upper node of axis k where bit 6 - k of c is set
+            off = node + (k0 if c & 64 else 0) + (k1 if c & 32 else 0) + (k2 if c & 16 else 0)
+            off += (k3 if c & 8 else 0) + (k4 if c & 4 else 0) + (k5 if c & 2 else 0) + (c & 1)
+            for j in range(_N_OUT):
+                cache[1 + j * nc + c] = data[off, j]
+        cache[0] = node
+    w = 1 + _N_OUT * nc
+    cache[w] = 1.0
+    m = 1
+    for t in (t6, t5, t4, t3, t2, t1, t0):  # doubling: weights of the last k axes, lowest bits first
+        u = 1.0 - t
+        for c in range(m):
+            cache[w + m + c] = cache[w + c] * t
+            cache[w + c] = cache[w + c] * u
+        m *= 2
+    r0 = r1 = r2 = r3 = r4 = r5 = 0.0
+    for c in range(nc):
+        wc = cache[w + c]
+        r0 += wc * cache[1 + c]
+        r1 += wc * cache[1 + nc + c]
+        r2 += wc * cache[1 + 2 * nc + c]
+        r3 += wc * cache[1 + 3 * nc + c]
+        r4 += wc * cache[1 + 4 * nc + c]
+        r5 += wc * cache[1 + 5 * nc + c]
+    if math.isnan(r0 + r1 + r2 + r3 + r4 + r5):
+        return _corner_sum_careful(node, k0, k1, k2, k3, k4, k5, t0, t1, t2, t3, t4, t5, t6, data)
+    return r0, r1, r2, r3, r4, r5, OK
 
 
 @numba.njit(cache=True)
@@ -610,10 +673,11 @@ def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, policy
     for k in range(4):
         with_de = k == 0 or k == 2
         with_ph = k < 2
+        i5, t5 = (de_i, de_t) if with_de else (de0_i, de0_t)
+        i6, t6 = (ph_i, ph_t) if with_ph else (ph0_i, ph0_t)
         lift, drag, moment, thrust, _, _, st = _corner_sum(
-            i0, i1, i2, i3, i4, de_i if with_de else de0_i, ph_i if with_ph else ph0_i,
-            t0, t1, t2, t3, t4, de_t if with_de else de0_t, ph_t if with_ph else ph0_t, n, data,
-        )  # fmt: skip
+            i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data
+        )
         if st != OK:
             return st
         out[k, 0] = lift

@@ -88,12 +88,15 @@ N_DP = len(DP)
 
 
 @numba.njit(cache=True, inline="always")
-def forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data):
-    """(L, D, M_y, T, N_f, N_a, status) at state ``x`` and input ``u``, scaled by the Eq. (59) factors."""
+def forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, cache=None):
+    """(L, D, M_y, T, N_f, N_a, status) at state ``x`` and input ``u``, scaled by the Eq. (59) factors.
+
+    ``cache``: an optional table corner cache (:func:`ahv.table.new_corner_cache`) for repeated lookups.
+    """
     if dp[DP.FORCE_SOURCE] > 0.5:
         lift, drag, mom, thrust, n_f, n_a, st = table_lookup_kernel(
             x[S.H], x[S.V], x[S.ALPHA], x[S.ETA_F], x[S.ETA_A], u[0], u[1],
-            tab_start, tab_step, tab_n, tab_data, int(dp[DP.TABLE_POLICY]),
+            tab_start, tab_step, tab_n, tab_data, int(dp[DP.TABLE_POLICY]), cache,
         )  # fmt: skip
     else:
         lift, drag, mom, thrust, n_f, n_a, st = forces_rates_kernel(
@@ -160,7 +163,7 @@ def _solve_strong(m, iy_eta, lam, lf, la, pf, pa, r0, r1, r2, r3, r4):
 
 
 @numba.njit(cache=True, inline="always")
-def rhs_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out):
+def rhs_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out, cache=None):
     """State derivative of the rigid (0), weak (1) or strong (2) model; writes ``out``, returns a status.
 
     Parameters
@@ -179,6 +182,9 @@ def rhs_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out):
         Force-table axes and data (empty arrays with the direct force source).
     out : ndarray (9,)
         Receives dx/dt.
+    cache : ndarray, optional
+        Table corner cache (:func:`ahv.table.new_corner_cache`) for a caller that evaluates many nearby
+        states (an integrator).
 
     Notes
     -----
@@ -189,7 +195,9 @@ def rhs_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out):
     for i in range(N_STATES):
         if not math.isfinite(x[i]):
             return NONFINITE
-    lift, drag, mom, thrust, n_f, n_a, st = forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data)
+    lift, drag, mom, thrust, n_f, n_a, st = forces_at(
+        x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, cache
+    )
     if st != OK:
         return st
     m = dp[DP.M]

@@ -26,6 +26,7 @@ from ahv.control.ahv_loops import CONTROLLER_DIAG, N_C, C, controller_kernel
 from ahv.dynamics.actuators import actuator_rhs_kernel
 from ahv.dynamics.eom import N_STATES, S, forces_at, rhs_kernel
 from ahv.errors import DIVERGED, NONFINITE, OK
+from ahv.table import CORNER_CACHE_SIZE
 
 CHANNELS = (
     "V", "alpha", "q", "h", "theta", "eta_f", "eta_f_dot", "eta_a", "eta_a_dot",
@@ -72,17 +73,18 @@ def command_at(t, base, profile):
 
 
 @numba.njit(cache=True, inline="always")
-def _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, dz, u=None):
+def _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, dz, u=None, cache=None):
     """dz/dt of plant + actuators for held actuator commands ``cmd``; returns the plant status.
 
-    ``u`` (2,): scratch for the plant input (allocated when not given). The plant reads ``z[:9]`` and the
-    actuators ``z[9:13]`` in place: slicing per stage costs more than the arithmetic.
+    ``u`` (2,): scratch for the plant input (allocated when not given); ``cache``: an optional table corner
+    cache. The plant reads ``z[:9]`` and the actuators ``z[9:13]`` in place: slicing per stage costs more
+    than the arithmetic.
     """
     if u is None:
         u = np.empty(2)
     u[0] = z[N_STATES]
     u[1] = z[N_STATES + 2]
-    st = rhs_kernel(model, z, u, fp, dp, ts, tst, tn, td, dz)
+    st = rhs_kernel(model, z, u, fp, dp, ts, tst, tn, td, dz, cache)
     if st != OK:
         return st
     if dist[0] > 0.5:  # paper Eq. (57)-(58): additive on alpha-dot [rad/s] and q-dot [rad/s^2]
@@ -93,11 +95,11 @@ def _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, dz, u=None)
 
 
 @numba.njit(cache=True)
-def rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, acc, k, zt, u=None):
+def rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, acc, k, zt, u=None, cache=None):
     """One classical RK4 step of plant + actuators with the actuator commands ``cmd`` held; updates ``z``.
 
-    ``acc``, ``k`` and ``zt`` are work arrays of length N_Z, ``u`` a (2,) scratch array. Returns the first
-    non-OK plant status (``z`` is then left unchanged).
+    ``acc``, ``k`` and ``zt`` are work arrays of length N_Z, ``u`` a (2,) scratch array, ``cache`` an
+    optional table corner cache. Returns the first non-OK plant status (``z`` is then left unchanged).
     """
     if u is None:
         u = np.empty(2)
@@ -108,7 +110,7 @@ def rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, acc, k, zt
         acc[i] = 0.0
     for stage in range(4):
         tk = t if stage == 0 else (t + dt if stage == 3 else t + 0.5 * dt)
-        st = _derivative(model, zt, cmd, tk, fp, dp, ap, dist, ts, tst, tn, td, k, u)
+        st = _derivative(model, zt, cmd, tk, fp, dp, ap, dist, ts, tst, tn, td, k, u, cache)
         if st != OK:
             return st
         weight = 1.0 if stage == 0 or stage == 3 else 2.0
@@ -175,6 +177,7 @@ def run_kernel(
     zt = np.empty(N_Z)
     u = np.empty(2)
     cwork = np.empty((4, 4))
+    cache = np.full(CORNER_CACHE_SIZE, -1.0)  # the plant's table cell, reused from stage to stage
     cdot = np.zeros(N_C)
     cmd = np.zeros(2)
     diag = np.zeros(_NDIAG)
@@ -212,7 +215,7 @@ def run_kernel(
         if step % save_every == 0:
             u[0] = z[N_STATES]
             u[1] = z[N_STATES + 2]
-            lift, drag, mom, thrust, _, _, st = forces_at(z[:N_STATES], u, fp, dp, ts, tst, tn, td)
+            lift, drag, mom, thrust, _, _, st = forces_at(z[:N_STATES], u, fp, dp, ts, tst, tn, td, cache)
             if st != OK:
                 return rows, st, step
             row = out[rows]
@@ -229,7 +232,7 @@ def run_kernel(
             rows += 1
         if step == n_steps:
             break
-        st = rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, k1, k2, zt, u)
+        st = rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, k1, k2, zt, u, cache)
         if st != OK:
             return rows, st, step
         # project the actuator positions onto their limits (RK4 can step a hair past a stop)
