@@ -671,20 +671,64 @@ def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, policy
     if st != OK:
         return st
     for k in range(4):
-        with_de = k == 0 or k == 2
-        with_ph = k < 2
-        i5, t5 = (de_i, de_t) if with_de else (de0_i, de0_t)
-        i6, t6 = (ph_i, ph_t) if with_ph else (ph0_i, ph0_t)
-        lift, drag, moment, thrust, _, _, st = _corner_sum(
-            i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data
-        )
-        if st != OK:
-            return st
-        out[k, 0] = lift
-        out[k, 1] = drag
-        out[k, 2] = moment
-        out[k, 3] = thrust
+        for j in range(4):
+            out[k, j] = 0.0
+    _design_corner_sum(i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, de_i, de_t, de0_i, de0_t, ph_i, ph_t, ph0_i,
+                       ph0_t, n, data, out)  # fmt: skip
+    for k in range(4):
+        if math.isnan(out[k, 0] + out[k, 1] + out[k, 2] + out[k, 3]):  # settle NaN corners as the lookup does
+            i5, t5 = (de_i, de_t) if k == 0 or k == 2 else (de0_i, de0_t)
+            i6, t6 = (ph_i, ph_t) if k < 2 else (ph0_i, ph0_t)
+            lift, drag, moment, thrust, _, _, st = _corner_sum(
+                i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data
+            )
+            if st != OK:
+                return st
+            out[k, 0], out[k, 1], out[k, 2], out[k, 3] = lift, drag, moment, thrust
     return OK
+
+
+@numba.njit(cache=True, fastmath={"contract"})
+def _design_corner_sum(i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, de_i, de_t, de0_i, de0_t, ph_i, ph_t, ph0_i,
+                       ph0_t, n, data, out):  # fmt: skip
+    """Add the multilinear (L, D, M, T) of the four :func:`design_lookup_kernel` rows into ``out``.
+
+    One pass over the blocks of the first five axes (32, enumerated by the bits of b; zero weights skipped,
+    so 8 on the eta = 0 slice) serves all four rows; in each block a row adds its (delta_e, phi) corners of
+    non-zero weight (1, 2 or 4: delta_e = 0 and phi = 0 are nodes of the built-in grids). NaN corners are
+    not skipped here; the caller settles a NaN row with :func:`_corner_sum`.
+    """
+    zero = np.uint64(0)
+    one = np.uint64(1)
+    s5 = np.uint64(n[6])  # C-order strides in nodes
+    s4 = s5 * np.uint64(n[5])
+    s3 = s4 * np.uint64(n[4])
+    s2 = s3 * np.uint64(n[3])
+    s1 = s2 * np.uint64(n[2])
+    s0 = s1 * np.uint64(n[1])
+    base = np.uint64(i0) * s0 + np.uint64(i1) * s1 + np.uint64(i2) * s2 + np.uint64(i3) * s3
+    base += np.uint64(i4) * s4
+    for b in range(32):
+        w = (t0 if b & 16 else 1.0 - t0) * (t1 if b & 8 else 1.0 - t1) * (t2 if b & 4 else 1.0 - t2)
+        w *= (t3 if b & 2 else 1.0 - t3) * (t4 if b & 1 else 1.0 - t4)
+        if w == 0.0:
+            continue
+        p = base + (s0 if b & 16 else zero) + (s1 if b & 8 else zero) + (s2 if b & 4 else zero)
+        p += (s3 if b & 2 else zero) + (s4 if b & 1 else zero)
+        for k in range(4):
+            with_de = k == 0 or k == 2
+            i5, t5 = (de_i, de_t) if with_de else (de0_i, de0_t)
+            i6, t6 = (ph_i, ph_t) if k < 2 else (ph0_i, ph0_t)
+            q = p + np.uint64(i5) * s5 + np.uint64(i6)
+            for c in range(4):
+                wc = w * (t5 if c & 2 else 1.0 - t5) * (t6 if c & 1 else 1.0 - t6)
+                if wc == 0.0:
+                    continue
+                r = q + (s5 if c & 2 else zero) + (one if c & 1 else zero)
+                out[k, 0] += wc * data[r, 0]
+                out[k, 1] += wc * data[r, 1]
+                out[k, 2] += wc * data[r, 2]
+                out[k, 3] += wc * data[r, 3]
 
 
 @numba.njit(cache=True, fastmath={"contract"})
