@@ -183,3 +183,23 @@ def test_partial_result_metrics_and_status():
     m = compute_metrics(r)
     assert m["status"] == "diverged"
     assert m["V_rise_time_s"] == pytest.approx(TAU * math.log(9.0), rel=1e-4)
+
+
+def test_filter_and_trapezoid_are_scipys():
+    """The compiled zero-phase Butterworth and the trapezoidal rule (kept to avoid importing scipy.signal and
+    scipy.integrate on every run) equal scipy's ``sosfiltfilt(butter(2, fc, fs=fs, output="sos"), x)`` and
+    ``trapezoid``."""
+    from scipy.integrate import trapezoid
+    from scipy.signal import butter, sosfiltfilt
+
+    from ahv.sim.filters import butter2_lowpass, filtfilt_lowpass
+    from ahv.sim.metrics import _trapezoid
+
+    rng = np.random.default_rng(2)
+    for n, fc, fs in ((10, 0.5, 100.0), (301, 0.5, 100.0), (5000, 2.0, 1000.0), (64, 10.0, 25.0)):
+        x = np.cumsum(rng.normal(size=n)) + np.sin(np.arange(n) * 0.7)
+        sos = butter(2, fc, fs=fs, output="sos")
+        np.testing.assert_allclose(butter2_lowpass(fc, fs), sos[0, [0, 1, 2, 4, 5]], rtol=1e-13, atol=1e-16)
+        np.testing.assert_allclose(filtfilt_lowpass(x, fc, fs), sosfiltfilt(sos, x), rtol=1e-10, atol=1e-12)
+        t = np.cumsum(rng.uniform(0.5, 1.5, n))
+        assert _trapezoid(x, t) == pytest.approx(trapezoid(x, t), rel=1e-13)

@@ -54,9 +54,9 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy.integrate import trapezoid
 
 from ahv.dynamics.actuators import ActuatorParams
+from ahv.sim.filters import PADLEN, filtfilt_lowpass
 from ahv.sim.results import SimResult
 from ahv.units import DEG
 
@@ -169,7 +169,7 @@ def _tracking(t: np.ndarray, y: np.ndarray, cmd: np.ndarray, band_fraction: floa
 
 def _effort(t: np.ndarray, pos: np.ndarray | None, rate: np.ndarray | None) -> float:
     if rate is not None:
-        return float(trapezoid(np.abs(rate), t))
+        return float(_trapezoid(np.abs(rate), t))
     if pos is not None:
         return float(np.sum(np.abs(np.diff(pos))))
     return _NAN
@@ -180,21 +180,22 @@ def _time_where(t: np.ndarray, condition: np.ndarray) -> float:
     return float(np.sum(np.diff(t)[condition[:-1]]))
 
 
-def _oscillatory_energy(t: np.ndarray, eta: np.ndarray, cutoff_hz: float) -> float:
-    from scipy.signal import butter, sosfiltfilt
+def _trapezoid(y: np.ndarray, t: np.ndarray) -> float:
+    """Trapezoidal rule, as ``scipy.integrate.trapezoid`` (which costs ~0.3 s to import)."""
+    return float((np.diff(t) * (y[1:] + y[:-1]) / 2.0).sum()) if y.size > 1 else 0.0
 
+
+def _oscillatory_energy(t: np.ndarray, eta: np.ndarray, cutoff_hz: float) -> float:
     dt = float(np.median(np.diff(t)))
     if not (dt > 0.0 and np.all(np.isfinite(eta))):
         return _NAN
     fs = 1.0 / dt
     if cutoff_hz >= 0.45 * fs:
         return _NAN
-    sos = butter(2, cutoff_hz, btype="low", fs=fs, output="sos")
-    padlen = 3 * (2 * len(sos) + 1)
-    if eta.size <= padlen:
+    if eta.size <= PADLEN:  # the odd extension needs more samples than the padding
         return _NAN
-    slow = sosfiltfilt(sos, eta)
-    return float(trapezoid((eta - slow) ** 2, t))
+    slow = filtfilt_lowpass(eta, cutoff_hz, fs)
+    return float(_trapezoid((eta - slow) ** 2, t))
 
 
 def compute_metrics(
@@ -246,8 +247,8 @@ def compute_metrics(
         out["V_settling_time_1ms_s"] = _settling(t, err, V_band_m_s, m["start"])
         out["V_overshoot_percent"] = 100.0 * m["peak"] / abs(m["delta"]) if abs(m["delta"]) > 0 else _NAN
         out["final_V_error_m_s"] = float(err[-1])
-        out["V_iae"] = float(trapezoid(np.abs(err), t))
-        out["V_ise"] = float(trapezoid(err**2, t))
+        out["V_iae"] = float(_trapezoid(np.abs(err), t))
+        out["V_ise"] = float(_trapezoid(err**2, t))
 
     alpha, alpha_cmd = _channel(result, "alpha"), _channel(result, "alpha_cmd")
     if alpha is not None and alpha_cmd is not None:
@@ -257,8 +258,8 @@ def compute_metrics(
         out["alpha_overshoot_deg"] = m["peak"] / DEG
         out["alpha_settling_time_s"] = _settling(t, err_deg, alpha_band_deg, m["start"])
         out["final_alpha_error_deg"] = float(err_deg[-1])
-        out["alpha_iae_deg_s"] = float(trapezoid(np.abs(err_deg), t))
-        out["alpha_ise"] = float(trapezoid(err_deg**2, t))
+        out["alpha_iae_deg_s"] = float(_trapezoid(np.abs(err_deg), t))
+        out["alpha_ise"] = float(_trapezoid(err_deg**2, t))
 
     for name, lo, hi, rate_max in (
         ("delta_e", act.delta_e_min, act.delta_e_max, act.delta_e_rate_max),
