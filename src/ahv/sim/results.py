@@ -307,8 +307,9 @@ class SimResult:
         writer = csv.writer(buf, lineterminator="\n")
         writer.writerow(["t [s]", *(f"{n} [{self.units[n]}]" for n in self.channels)])
         table = np.column_stack([self.t, *self.channels.values()]) if self.t.size else np.empty((0, 1))
-        for row in table:
-            writer.writerow([repr(float(v)) if np.isfinite(v) else "nan" for v in row])
+        table = np.where(np.isfinite(table), table, np.nan)  # +-inf are written as nan too
+        # repr of Python floats (shortest round-trip form), joined without csv.writer: 10x faster
+        buf.writelines(",".join(map(repr, row)) + "\n" for row in table.tolist())
         text = buf.getvalue()
 
         def write(tmp: str) -> None:
