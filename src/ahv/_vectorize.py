@@ -57,6 +57,10 @@ def apply(
     arrays : tuple of ndarray
         The broadcast inputs (for error messages).
     """
+    if all(np.ndim(x) == 0 for x in inputs):  # scalars: the (disk-cached) kernel itself, no loop to compile
+        arrays = tuple(np.asarray(x, dtype=np.float64) for x in inputs)
+        r = kernel(*(float(a) for a in arrays), *params)
+        return tuple(float(v) for v in r[:n_out]), np.asarray(r[n_out], dtype=np.int64), arrays
     arrays = np.broadcast_arrays(*(np.asarray(x, dtype=np.float64) for x in inputs))
     shape = arrays[0].shape
     flat = [np.ascontiguousarray(a).ravel() for a in arrays]
