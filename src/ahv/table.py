@@ -424,11 +424,25 @@ def _build_chunk(first, count, start, step, n, p, out, status):
 
 @numba.njit(cache=True)
 def _rigid_slice_data(start, step, n, data, n_out):
-    """Node data of :meth:`ForceTable.rigid_slice`: the lookup at eta = 0 at every (h, M, a, de, phi) node."""
-    out = np.empty((n_out[0] * n_out[1] * n_out[2] * 4 * n_out[5] * n_out[6], _N_OUT))
-    a_of = np.empty(n[0])
-    for i0 in range(n[0]):
-        a_of[i0] = speed_of_sound_kernel(start[0] + i0 * step[0])
+    """Node data of :meth:`ForceTable.rigid_slice`: the multilinear value at eta = 0 at every (h, M, a, de,
+    phi) node.
+
+    At a node of the other five axes only the four (eta_f, eta_a) corners around eta = 0 carry weight, so
+    each value is their bilinear combination, summed in the order of :func:`_corner_sum` (the same value as
+    a lookup there); a NaN corner of non-zero weight makes the row NaN, as a lookup reports it choked.
+    """
+    out = np.full((n_out[0] * n_out[1] * n_out[2] * 4 * n_out[5] * n_out[6], _N_OUT), np.nan)
+    i3, t3, st3 = _locate(0.0, start[3], step[3], n[3], POLICY_ERROR)
+    i4, t4, st4 = _locate(0.0, start[4], step[4], n[4], POLICY_ERROR)
+    if st3 != OK or st4 != OK:  # eta = 0 outside the table: no rigid slice values
+        return out
+    k5 = n[6]  # C-order strides in nodes
+    k4 = k5 * n[5]
+    k3 = k4 * n[4]
+    k2 = k3 * n[3]
+    k1 = k2 * n[2]
+    k0 = k1 * n[1]
+    acc = np.empty(_N_OUT)
     row = 0
     for i0 in range(n[0]):
         for i1 in range(n[1]):
@@ -436,18 +450,21 @@ def _rigid_slice_data(start, step, n, data, n_out):
                 for _ in range(4):  # (eta_f, eta_a) nodes (0,0), (0,1), (1,0), (1,1): the same values
                     for i5 in range(n[5]):
                         for i6 in range(n[6]):
-                            lift, drag, moment, thrust, n_f, n_a, st = table_lookup_kernel(
-                                start[0] + i0 * step[0], (start[1] + i1 * step[1]) * a_of[i0],
-                                (start[2] + i2 * step[2]) * DEG, 0.0, 0.0, (start[5] + i5 * step[5]) * DEG,
-                                start[6] + i6 * step[6], start, step, n, data, POLICY_ERROR,
-                            )  # fmt: skip
-                            ok = st == OK
-                            out[row, 0] = lift if ok else np.nan
-                            out[row, 1] = drag if ok else np.nan
-                            out[row, 2] = moment if ok else np.nan
-                            out[row, 3] = thrust if ok else np.nan
-                            out[row, 4] = n_f if ok else np.nan
-                            out[row, 5] = n_a if ok else np.nan
+                            node = i0 * k0 + i1 * k1 + i2 * k2 + i3 * k3 + i4 * k4 + i5 * k5 + i6
+                            acc[:] = 0.0
+                            choked = False
+                            for b3 in range(2):
+                                w3 = t3 if b3 else 1.0 - t3
+                                for b4 in range(2):
+                                    w = w3 * (t4 if b4 else 1.0 - t4)
+                                    if w == 0.0:
+                                        continue
+                                    r = node + b3 * k3 + b4 * k4
+                                    for j in range(_N_OUT):
+                                        choked |= math.isnan(data[r, j])
+                                        acc[j] += w * data[r, j]
+                            if not choked:
+                                out[row] = acc
                             row += 1
     return out
 
