@@ -655,18 +655,10 @@ def prandtl_meyer_expansion_kernel(mach1, dtheta, gamma):
     nu(M2) = nu(M1) + dtheta; T2/T1 = P1/P2 and p2/p1 = (P1/P2)^(g/(g-1)), P = 1 + (g-1)M^2/2 (Anderson
     §4.14; MODEL_NOTES §2.2). dtheta = 0 returns M2 = M1 exactly.
     """
-    nan = _NAN
-    if not (math.isfinite(mach1) and math.isfinite(dtheta)):
-        return nan, nan, nan, NONFINITE
-    gs = _gamma_status(gamma)
-    if gs != OK:
-        return nan, nan, nan, gs
-    if mach1 < 1.0 or dtheta < 0.0:
-        return nan, nan, nan, BELOW_RANGE
-    if dtheta == 0.0:
-        return mach1, 1.0, 1.0, OK
-    k = math.sqrt((gamma - 1.0) / (gamma + 1.0))
-    return _expand_from_nu(mach1, _nu_of_z(math.sqrt((mach1 - 1.0) * (mach1 + 1.0)), k), dtheta, gamma, k)
+    nu1 = _NAN  # invalid inputs are reported by the checks of the nu1 variant
+    if _gamma_status(gamma) == OK and mach1 >= 1.0 and math.isfinite(mach1):
+        nu1 = _nu_of_z(math.sqrt((mach1 - 1.0) * (mach1 + 1.0)), math.sqrt((gamma - 1.0) / (gamma + 1.0)))
+    return prandtl_meyer_expansion_from_nu_kernel(mach1, nu1, dtheta, gamma)
 
 
 @numba.njit(cache=True)
