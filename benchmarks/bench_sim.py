@@ -58,6 +58,10 @@ def solve_ivp_rate(scenario, segment_s: float = 2.0) -> float:
     dist = np.zeros(7)
     v_c, a_c = trim["velocity_m_s"] + 50.0, (trim["alpha_deg"] + 1.0) * DEG
     dt = scenario.dt_s
+    # warm: the Python-called specialisations of both kernels compile (or load) outside the timing
+    controller_kernel(z[:9], z[9:], c.copy(), v_c, 0.0, a_c, 0.0, True, cp, fm.params, design.dp, *design.tab,
+                      cdot, cmd, diag)  # fmt: skip
+    _derivative(2, z, cmd.copy(), 0.0, fm.params, plant.dp, ap, dist, *plant.tab, np.empty(N_Z))
     t0 = time.perf_counter()
     for k in range(int(segment_s / dt)):
         controller_kernel(z[:9], z[9:], c, v_c, 0.0, a_c, 0.0, k == 0, cp, fm.params, design.dp, *design.tab,
