@@ -163,6 +163,17 @@ def _add_shear(acc, s, ph, x, z, p):
 
 
 @numba.njit(cache=True)
+def _add_shear_pair(acc, same, fore, aft, eck_f, eck_a, place_f, place_a, p):
+    """Eckert friction (§2.6) of a fore/aft panel pair: flow states ``(M, p, T)``, packed length factors
+    ``eck_*`` and places ``(phi, x, z)``; one friction evaluation when both panels see the same flow."""
+    gam, r_gas, t_wall = p[P.GAMMA], p[P.R_GAS], p[P.T_WALL]
+    c_f = eckert_shear_scale_kernel(fore[0], fore[1], fore[2], t_wall, gam, r_gas)
+    c_a = c_f if same else eckert_shear_scale_kernel(aft[0], aft[1], aft[2], t_wall, gam, r_gas)
+    acc = _add_shear(acc, c_f * eck_f, place_f[0], place_f[1], place_f[2], p)
+    return _add_shear(acc, c_a * eck_a, place_a[0], place_a[1], place_a[2], p)
+
+
+@numba.njit(cache=True)
 def _upper_surface(mach, nu_inf, p_inf, t_inf, alpha, dtf, dta, p, acc):
     """Section 3a: upper surface, fore (nose -> CG) and aft (CG -> TE) panels, free-stream turns (§2.3).
 
@@ -200,14 +211,10 @@ def _upper_surface(mach, nu_inf, p_inf, t_inf, alpha, dtf, dta, p, acc):
     n_a -= (p_ua - p_inf) * p[P.IPHI_UPPER_A]
     acc = (fx, fz, my, n_f, n_a, shear)
     if p[P.OPT_VISCOUS] > 0.5:
-        t_wall = p[P.T_WALL]
-        r_gas = p[P.R_GAS]
-        c_f = eckert_shear_scale_kernel(m_uf, p_uf, t_uf, t_wall, gam, r_gas)
-        c_a = c_f if same else eckert_shear_scale_kernel(m_ua, p_ua, t_ua, t_wall, gam, r_gas)
-        s_f = c_f * p[P.ECK_UF]
-        s_a = c_a * p[P.ECK_UA]
-        acc = _add_shear(acc, s_f, phi_uf, 0.5 * x_cg, 0.5 * x_cg * math.tan(tau1u), p)
-        acc = _add_shear(acc, s_a, phi_ua, xm, xm * math.tan(tau1u), p)
+        acc = _add_shear_pair(
+            acc, same, (m_uf, p_uf, t_uf), (m_ua, p_ua, t_ua), p[P.ECK_UF], p[P.ECK_UA],
+            (phi_uf, 0.5 * x_cg, 0.5 * x_cg * math.tan(tau1u)), (phi_ua, xm, xm * math.tan(tau1u)), p,
+        )  # fmt: skip
     return acc, p_uf, t_uf, p_ua, t_ua, OK
 
 
@@ -309,14 +316,10 @@ def _nacelle(mach, nu_inf, p_inf, t_inf, alpha, dtf, dta, spill, mach1, p1, t1, 
     n_a += (p_na - p_inf) * p[P.IPHI_NAC_A]
     acc = (fx, fz, my, n_f, n_a, shear)
     if p[P.OPT_VISCOUS] > 0.5:
-        t_wall = p[P.T_WALL]
-        r_gas = p[P.R_GAS]
-        c_f = eckert_shear_scale_kernel(m_nf, p_nf, t_nf, t_wall, gam, r_gas)
-        c_a = c_f if same else eckert_shear_scale_kernel(m_na, p_na, t_na, t_wall, gam, r_gas)
-        s_f = c_f * p[P.ECK_NF]
-        s_a = c_a * p[P.ECK_NA]
-        acc = _add_shear(acc, s_f, phi_nf, 0.5 * (l_f + x_cg), z_cowl, p)
-        acc = _add_shear(acc, s_a, phi_na, 0.5 * (x_cg + x_exit), z_cowl, p)
+        acc = _add_shear_pair(
+            acc, same, (m_nf, p_nf, t_nf), (m_na, p_na, t_na), p[P.ECK_NF], p[P.ECK_NA],
+            (phi_nf, 0.5 * (l_f + x_cg), z_cowl), (phi_na, 0.5 * (x_cg + x_exit), z_cowl), p,
+        )  # fmt: skip
     return acc, p_nf, t_nf, p_na, t_na, OK
 
 
