@@ -1,4 +1,4 @@
-"""Reading a named built-in or a user's TOML file (scenarios, campaigns) with one-line errors."""
+"""Reading a named built-in or a user's TOML file (scenarios, campaigns), and one-line validation errors."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import os
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 from ahv.errors import ConfigError
 
@@ -58,3 +59,60 @@ def builtin_files(*parts: str) -> dict[str, Path]:
     except (FileNotFoundError, NotADirectoryError):
         return {}
     return {p.name[: -len(".toml")]: p for p in entries if p.name.endswith(".toml")}
+
+
+def _loc_text(loc: tuple, tags: tuple[str, ...]) -> str:
+    """``field.path[i].name`` from a pydantic error location, without union-tag and union-member labels."""
+    parts: list[str] = []
+    prev_index = False
+    for item in loc:
+        if isinstance(item, int):
+            parts.append(f"[{item}]")
+            prev_index = True
+            continue
+        if prev_index and item in tags:  # discriminated-union tag, not a field
+            prev_index = False
+            continue
+        if item.startswith("function-") or item in ("float", "bool"):  # union member labels
+            continue
+        prev_index = False
+        parts.append(f".{item}" if parts else str(item))
+    return "".join(parts)
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def format_validation_error(exc: Any, source: str = "", tags: tuple[str, ...] = ()) -> str:
+    """One line per pydantic error, ``field.path: problem[, got value]``, joined by ``"; "`` (no repeats).
+
+    Parameters
+    ----------
+    exc : pydantic.ValidationError
+        The error.
+    source : str
+        Prefix, e.g. ``"scenario fig3.toml"``.
+    tags : tuple of str
+        Discriminator values of the file's tagged unions (not shown in the path).
+
+    Returns
+    -------
+    str
+        e.g. ``"scenario fig3.toml: duration_s: Input should be greater than 0"``.
+    """
+    items = []
+    for err in exc.errors(include_url=False):
+        path = _loc_text(tuple(err.get("loc", ())), tags)
+        msg = str(err.get("msg", "")).removeprefix("Value error, ")
+        if err.get("type") in ("ahv_gain_key", "ahv_gain_range"):  # the message starts with the gain name
+            items.append(f"{path}.{msg}" if path else msg)
+        elif not path:
+            items.append(msg)
+        elif err.get("type") == "missing" or isinstance(err.get("input", {}), (dict, list, tuple)):
+            items.append(f"{path}: {msg}")
+        else:
+            items.append(f"{path}: {msg}, got {_short(err['input'])}")
+    text = "; ".join(dict.fromkeys(items))
+    return f"{source}: {text}" if source else text

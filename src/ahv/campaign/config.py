@@ -72,7 +72,7 @@ from pydantic import (
 )
 
 from ahv.errors import ConfigError
-from ahv.tomlfiles import builtin_files, read_builtin_or_file
+from ahv.tomlfiles import builtin_files, format_validation_error, read_builtin_or_file
 
 __all__ = [
     "DEFAULT_CHANNELS",
@@ -745,47 +745,11 @@ class Campaign(_Model):
 
 
 # --- loading ------------------------------------------------------------------------------------------------
-def _loc_text(loc: tuple) -> str:
-    parts: list[str] = []
-    prev_index = False
-    for item in loc:
-        if isinstance(item, int):
-            parts.append(f"[{item}]")
-            prev_index = True
-            continue
-        if prev_index and item in _TAGS:  # discriminated-union tag, not a field
-            prev_index = False
-            continue
-        if item.startswith("function-") or item in ("float", "bool"):  # union member labels
-            continue
-        prev_index = False
-        parts.append(f".{item}" if parts else str(item))
-    return "".join(parts)
-
-
-def format_validation_error(exc: ValidationError, source: str = "") -> str:
-    """One line per pydantic error, ``field.path: problem[, got value]``, joined by ``"; "``."""
-    items = []
-    for err in exc.errors(include_url=False):
-        path = _loc_text(tuple(err.get("loc", ())))
-        msg = str(err.get("msg", "")).removeprefix("Value error, ")
-        inp = err.get("input")
-        if not path:
-            items.append(msg)
-        elif err.get("type") == "missing" or isinstance(inp, (dict, list, tuple)):
-            items.append(f"{path}: {msg}")
-        else:
-            text = repr(inp)
-            items.append(f"{path}: {msg}, got {text if len(text) <= 60 else text[:57] + '...'}")
-    text = "; ".join(dict.fromkeys(items))
-    return f"{source}: {text}" if source else text
-
-
 def _validate(data: dict[str, Any], source: str) -> Campaign:
     try:
         return Campaign.model_validate(data)
     except ValidationError as exc:
-        raise ConfigError(format_validation_error(exc, f"campaign {source}")) from None
+        raise ConfigError(format_validation_error(exc, f"campaign {source}", _TAGS)) from None
 
 
 def _builtin_files() -> dict[str, Any]:

@@ -60,6 +60,7 @@ from pydantic_core import PydanticCustomError
 from ahv.control.smc import GAIN_FIELDS, GAIN_RANGES
 from ahv.errors import ConfigError
 from ahv.tomlfiles import builtin_files, read_builtin_or_file
+from ahv.tomlfiles import format_validation_error as _format_validation_error
 from ahv.units import DEG
 
 __all__ = [
@@ -488,57 +489,10 @@ class Scenario(_Model):
 
 
 # --- loading ------------------------------------------------------------------------------------------------
-def _loc_text(loc: tuple) -> str:
-    parts: list[str] = []
-    prev_index = False
-    for item in loc:
-        if isinstance(item, int):
-            parts.append(f"[{item}]")
-            prev_index = True
-            continue
-        if prev_index and item in ("step", "ramp"):  # discriminated-union tag, not a field
-            prev_index = False
-            continue
-        prev_index = False
-        parts.append(f".{item}" if parts else str(item))
-    return "".join(parts)
-
-
 def format_validation_error(exc: ValidationError, source: str = "") -> str:
-    """One line per pydantic error, joined by ``"; "``: ``field.path: problem``.
-
-    Parameters
-    ----------
-    exc : pydantic.ValidationError
-        The error.
-    source : str
-        Prefix, e.g. ``"scenario fig3.toml"``.
-
-    Returns
-    -------
-    str
-        e.g. ``"scenario fig3.toml: duration_s: Input should be greater than 0"``.
-    """
-    items = []
-    for err in exc.errors(include_url=False):
-        path = _loc_text(tuple(err.get("loc", ())))
-        msg = str(err.get("msg", "")).removeprefix("Value error, ")
-        if err.get("type") in ("ahv_gain_key", "ahv_gain_range"):
-            items.append(f"{path}.{msg}" if path else msg)
-        elif path:
-            if err.get("type") == "missing" or isinstance(err.get("input", {}), (dict, list, tuple)):
-                items.append(f"{path}: {msg}")
-            else:
-                items.append(f"{path}: {msg}, got {_short(err['input'])}")
-        else:
-            items.append(msg)
-    text = "; ".join(items)
-    return f"{source}: {text}" if source else text
-
-
-def _short(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
+    """A scenario's pydantic error as one line (:func:`ahv.tomlfiles.format_validation_error`), e.g.
+    ``"scenario fig3.toml: duration_s: Input should be greater than 0"``."""
+    return _format_validation_error(exc, source, tags=("step", "ramp"))
 
 
 def _validate(data: dict[str, Any], source: str) -> Scenario:
