@@ -28,6 +28,13 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
+# options several commands share
+JsonOption = Annotated[bool, typer.Option("--json", help="Print one JSON object.")]
+VehicleOption = Annotated[Path | None, typer.Option("--vehicle", help="Vehicle TOML file.")]
+ViscousOption = Annotated[
+    bool, typer.Option("--viscous/--inviscid", help="Eckert skin friction on (default) or off.")
+]
+
 
 def _fail(message: str, code: int) -> None:
     typer.echo(f"ahv: error: {' '.join(str(message).split())}", err=True)
@@ -98,7 +105,7 @@ def atmosphere(
     mach: Annotated[
         float | None, typer.Option(help="Flight Mach number: adds the free-stream velocity and loads.")
     ] = None,
-    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    json_out: JsonOption = False,
 ) -> None:
     """US Standard Atmosphere 1976 at ALTITUDE_M (and the free stream at MACH)."""
     from ahv.atmosphere import us1976
@@ -148,11 +155,9 @@ def forces(
     table_file: Annotated[
         Path | None, typer.Option("--table", help="Force-table file (source=table).")
     ] = None,
-    vehicle_file: Annotated[Path | None, typer.Option("--vehicle", help="Vehicle TOML file.")] = None,
-    viscous: Annotated[
-        bool, typer.Option("--viscous/--inviscid", help="Eckert skin friction on (default) or off.")
-    ] = True,
-    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    vehicle_file: VehicleOption = None,
+    viscous: ViscousOption = True,
+    json_out: JsonOption = False,
 ) -> None:
     """Forces, moment and generalised forces of the flexible AHV at one state (per unit span, SI)."""
     from ahv.atmosphere import us1976
@@ -181,10 +186,8 @@ app.add_typer(table_app, name="table")
 def table_build(
     grid: Annotated[str, typer.Option(help="Grid: default or coarse.")] = "default",
     out: Annotated[Path | None, typer.Option(help="Write the table here (else: the user cache).")] = None,
-    vehicle_file: Annotated[Path | None, typer.Option("--vehicle", help="Vehicle TOML file.")] = None,
-    viscous: Annotated[
-        bool, typer.Option("--viscous/--inviscid", help="Eckert skin friction on (default) or off.")
-    ] = True,
+    vehicle_file: VehicleOption = None,
+    viscous: ViscousOption = True,
 ) -> None:
     """Build the force table over GRID (parallel, with a progress bar)."""
     from ahv.table import build_table, cached_table
@@ -239,11 +242,9 @@ def trim(
         str, typer.Option(help="rigid or flexible (weak and strong share their trims).")
     ] = "rigid",
     source: Annotated[str, typer.Option(help="Force source: direct or table.")] = "direct",
-    vehicle_file: Annotated[Path | None, typer.Option("--vehicle", help="Vehicle TOML file.")] = None,
-    viscous: Annotated[
-        bool, typer.Option("--viscous/--inviscid", help="Eckert skin friction on (default) or off.")
-    ] = True,
-    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    vehicle_file: VehicleOption = None,
+    viscous: ViscousOption = True,
+    json_out: JsonOption = False,
 ) -> None:
     """Steady level-flight trim (paper Table 1): alpha, delta_e, Phi (and eta_f, eta_a when flexible)."""
     from ahv.analysis.trim import trim as trim_level
@@ -272,7 +273,7 @@ def modes(
     altitude_m: Annotated[float, typer.Option(help="Geometric altitude [m].")],
     model: Annotated[str, typer.Option(help="rigid, weak (WCFDM) or strong (SCFDM).")] = "rigid",
     source: Annotated[str, typer.Option(help="Force source: direct or table.")] = "direct",
-    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    json_out: JsonOption = False,
 ) -> None:
     """Eigenvalues of the model linearised about its trim, labelled from the eigenvectors (paper Table 2)."""
     from ahv.analysis.modes import modes as labelled_modes
@@ -320,7 +321,7 @@ def _load_scenario_arg(scenario: str):
 
 @command
 def scenarios(
-    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    json_out: JsonOption = False,
 ) -> None:
     """List the built-in simulation scenarios (paper Figs. 2-4) with their descriptions."""
     from ahv.sim.scenario import list_scenarios
@@ -345,7 +346,7 @@ def simulate(
         list[str] | None,
         typer.Option("--format", help="Result file format: csv, netcdf or mat (repeatable; default csv)."),
     ] = None,
-    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    json_out: JsonOption = False,
     plot: Annotated[bool, typer.Option("--plot/--no-plot", help="Write the Fig. 3 / 4 style PNG.")] = True,
 ) -> None:
     """Run a closed-loop SCENARIO, save the result (also when it stops early) and print its metrics.

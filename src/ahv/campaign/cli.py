@@ -14,7 +14,7 @@ from typing import Annotated, Any
 
 import typer
 
-from ahv.cli import command, emit
+from ahv.cli import JsonOption, command, emit
 from ahv.errors import ConfigError, InputError
 
 __all__ = ["RichProgress", "campaign"]
@@ -104,7 +104,7 @@ def campaign(
         typer.Option("--progress/--no-progress", help="Progress bar on stderr (default: when a terminal)."),
     ] = None,
     list_: Annotated[bool, typer.Option("--list", help="List the built-in campaigns and exit.")] = False,
-    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    json_out: JsonOption = False,
 ) -> None:
     """Run a Monte Carlo robustness campaign: dispersed runs of a scenario, pass/fail, netCDF + HTML summary.
 

@@ -18,7 +18,7 @@ from typing import Annotated, Any
 
 import typer
 
-from ahv.cli import command, emit
+from ahv.cli import JsonOption, command, emit
 
 __all__ = ["RichReporter", "reproduce"]
 
@@ -115,7 +115,7 @@ def reproduce(
             help="Force source of every simulation: direct or table (default: each scenario's own)."
         ),
     ] = None,
-    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    json_out: JsonOption = False,
 ) -> None:
     """Regenerate the paper's Tables 1-2 and Figs. 2-4 beside the published values, into OUT.
 
