@@ -265,6 +265,14 @@ class _Distribution(_Model):
         raise NotImplementedError
 
 
+def _above_low(cls, high: float, info: ValidationInfo) -> float:
+    """Validator of a bounded distribution: ``high`` must exceed ``low``."""
+    low = info.data.get("low")
+    if low is not None and not high > low:
+        raise ValueError(f"must be > low = {low:g}")
+    return high
+
+
 class Uniform(_Distribution):
     """Uniform on ``[low, high)``."""
 
@@ -272,13 +280,7 @@ class Uniform(_Distribution):
     low: float
     high: float
 
-    @field_validator("high", mode="after")
-    @classmethod
-    def _ordered(cls, high: float, info: ValidationInfo) -> float:
-        low = info.data.get("low")
-        if low is not None and not high > low:
-            raise ValueError(f"must be > low = {low:g}")
-        return high
+    _ordered = field_validator("high", mode="after")(_above_low)
 
     def support(self) -> tuple[float, float]:
         return self.low, self.high
@@ -312,13 +314,7 @@ class TruncatedNormal(_Distribution):
     low: float
     high: float
 
-    @field_validator("high", mode="after")
-    @classmethod
-    def _ordered(cls, high: float, info: ValidationInfo) -> float:
-        low = info.data.get("low")
-        if low is not None and not high > low:
-            raise ValueError(f"must be > low = {low:g}")
-        return high
+    _ordered = field_validator("high", mode="after")(_above_low)
 
     @model_validator(mode="after")
     def _mass(self) -> TruncatedNormal:
