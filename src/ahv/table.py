@@ -422,6 +422,17 @@ def _build_chunk(first, count, start, step, n, p, out, status):
         status[flat] = st
 
 
+@numba.njit(cache=True, inline="always")
+def _node_strides(n):
+    """C-order strides in nodes of the first six axes (the last axis has stride 1)."""
+    k5 = n[6]
+    k4 = k5 * n[5]
+    k3 = k4 * n[4]
+    k2 = k3 * n[3]
+    k1 = k2 * n[2]
+    return k1 * n[1], k1, k2, k3, k4, k5
+
+
 @numba.njit(cache=True)
 def _rigid_slice_data(start, step, n, data, n_out):
     """Node data of :meth:`ForceTable.rigid_slice`: the multilinear value at eta = 0 at every (h, M, a, de,
@@ -436,12 +447,7 @@ def _rigid_slice_data(start, step, n, data, n_out):
     i4, t4, st4 = _locate(0.0, start[4], step[4], n[4], POLICY_ERROR)
     if st3 != OK or st4 != OK:  # eta = 0 outside the table: no rigid slice values
         return out
-    k5 = n[6]  # C-order strides in nodes
-    k4 = k5 * n[5]
-    k3 = k4 * n[4]
-    k2 = k3 * n[3]
-    k1 = k2 * n[2]
-    k0 = k1 * n[1]
+    k0, k1, k2, k3, k4, k5 = _node_strides(n)
     acc = np.empty(_N_OUT)
     row = 0
     for i0 in range(n[0]):
@@ -605,12 +611,7 @@ def _cached_corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n
     vectorises (reassociation allowed; measured ~2x faster than the scattered sum when the cell repeats, as
     it does from step to step of an integrator). A NaN result is settled by :func:`_corner_sum_careful`.
     """
-    k5 = n[6]  # C-order strides in nodes
-    k4 = k5 * n[5]
-    k3 = k4 * n[4]
-    k2 = k3 * n[3]
-    k1 = k2 * n[2]
-    k0 = k1 * n[1]
+    k0, k1, k2, k3, k4, k5 = _node_strides(n)
     node = i0 * k0 + i1 * k1 + i2 * k2 + i3 * k3 + i4 * k4 + i5 * k5 + i6
     nc = _N_CORNERS
     if cache[0] != node:
@@ -717,12 +718,9 @@ def _design_corner_sum(i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, de_i, de_t, de0_i
     """
     zero = np.uint64(0)
     one = np.uint64(1)
-    s5 = np.uint64(n[6])  # C-order strides in nodes
-    s4 = s5 * np.uint64(n[5])
-    s3 = s4 * np.uint64(n[4])
-    s2 = s3 * np.uint64(n[3])
-    s1 = s2 * np.uint64(n[2])
-    s0 = s1 * np.uint64(n[1])
+    k0, k1, k2, k3, k4, k5 = _node_strides(n)  # unsigned: no wraparound checks on the offsets
+    s0, s1, s2 = np.uint64(k0), np.uint64(k1), np.uint64(k2)
+    s3, s4, s5 = np.uint64(k3), np.uint64(k4), np.uint64(k5)
     base = np.uint64(i0) * s0 + np.uint64(i1) * s1 + np.uint64(i2) * s2 + np.uint64(i3) * s3
     base += np.uint64(i4) * s4
     for b in range(32):
@@ -763,12 +761,9 @@ def _corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data)
     """
     zero = np.uint64(0)
     one = np.uint64(1)
-    s5 = np.uint64(n[6])  # C-order strides in nodes
-    s4 = s5 * np.uint64(n[5])
-    s3 = s4 * np.uint64(n[4])
-    s2 = s3 * np.uint64(n[3])
-    s1 = s2 * np.uint64(n[2])
-    s0 = s1 * np.uint64(n[1])
+    k0, k1, k2, k3, k4, k5 = _node_strides(n)  # unsigned: no wraparound checks on the offsets
+    s0, s1, s2 = np.uint64(k0), np.uint64(k1), np.uint64(k2)
+    s3, s4, s5 = np.uint64(k3), np.uint64(k4), np.uint64(k5)
     base = (
         np.uint64(i0) * s0 + np.uint64(i1) * s1 + np.uint64(i2) * s2 + np.uint64(i3) * s3
         + np.uint64(i4) * s4 + np.uint64(i5) * s5 + np.uint64(i6)
@@ -836,12 +831,7 @@ def _corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data)
     n_f = u00 * p4 + u01 * p10 + u10 * q4 + u11 * q10
     n_a = u00 * p5 + u01 * p11 + u10 * q5 + u11 * q11
     if math.isnan(lift + drag + moment + thrust + n_f + n_a):
-        k5 = n[6]  # C-order strides in nodes
-        k4 = k5 * n[5]
-        k3 = k4 * n[4]
-        k2 = k3 * n[3]
-        k1 = k2 * n[2]
-        k0 = k1 * n[1]
+        k0, k1, k2, k3, k4, k5 = _node_strides(n)
         node = i0 * k0 + i1 * k1 + i2 * k2 + i3 * k3 + i4 * k4 + i5 * k5 + i6
         return _corner_sum_careful(node, k0, k1, k2, k3, k4, k5, t0, t1, t2, t3, t4, t5, t6, data)
     return lift, drag, moment, thrust, n_f, n_a, OK
