@@ -74,7 +74,7 @@ def _profile(segments, scale: float) -> np.ndarray:
 
 
 _TRIMS: dict[tuple, tuple] = {}
-_TRIMS_MAX = 32
+_TRIMS_MAX = 32  # choice: bounds the memo; a campaign worker needs one entry, a script a few
 
 
 def _plant_trim(model: str, fm, table, mach: float, altitude_m: float):
