@@ -60,18 +60,18 @@ def solve_ivp_rate(scenario, segment_s: float = 2.0) -> float:
     dt = scenario.dt_s
     # warm: the Python-called specialisations of both kernels compile (or load) outside the timing
     controller_kernel(z[:9], z[9:], c.copy(), v_c, 0.0, a_c, 0.0, True, cp, fm.params, design.dp, *design.tab,
-                      cdot, cmd, diag)  # fmt: skip
-    _derivative(2, z, cmd.copy(), 0.0, fm.params, plant.dp, ap, dist, *plant.tab, np.empty(N_Z))
+                      cdot, cmd, diag, np.empty((4, 4)))  # fmt: skip
+    _derivative(2, z, cmd.copy(), 0.0, fm.params, plant.dp, ap, dist, *plant.tab, np.empty(N_Z), np.empty(2))
     t0 = time.perf_counter()
     for k in range(int(segment_s / dt)):
         controller_kernel(z[:9], z[9:], c, v_c, 0.0, a_c, 0.0, k == 0, cp, fm.params, design.dp, *design.tab,
-                          cdot, cmd, diag)  # fmt: skip
+                          cdot, cmd, diag, np.empty((4, 4)))  # fmt: skip
         c += dt * cdot
         held = cmd.copy()
 
         def f(t, y, held=held):
             dy = np.empty(N_Z)
-            _derivative(2, y, held, t, fm.params, plant.dp, ap, dist, *plant.tab, dy)
+            _derivative(2, y, held, t, fm.params, plant.dp, ap, dist, *plant.tab, dy, np.empty(2))
             return dy
 
         z = solve_ivp(f, (k * dt, (k + 1) * dt), z, method="RK45", rtol=1e-8, atol=1e-10).y[:, -1]

@@ -177,5 +177,5 @@ def test_design_forces_are_four_evaluations_at_eta_zero():
         xr = x.copy()
         xr[S.ETA_F :] = 0.0
         for k, u in enumerate(((de, phi), (0.0, phi), (de, 0.0), (0.0, 0.0))):
-            ref = forces_at(xr, np.array(u), design.force_model.params, design.dp, *design.tab)
+            ref = forces_at(xr, np.array(u), design.force_model.params, design.dp, *design.tab, np.empty(0))
             np.testing.assert_allclose(out[k], ref[:4], rtol=1e-12)

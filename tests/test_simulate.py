@@ -110,12 +110,12 @@ def test_rk4_matches_dop853_on_a_smooth_segment():
 
     def f(t, z):
         dz = np.empty(N_Z)
-        assert _derivative(2, z, cmd, t, *args, dz) == 0
+        assert _derivative(2, z, cmd, t, *args, dz, np.empty(2)) == 0
         return dz
 
     ref = solve_ivp(f, (0.0, 2.0), z0, method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
     z = z0.copy()
-    work = [np.empty(N_Z) for _ in range(3)]
+    work = [np.empty(N_Z) for _ in range(3)] + [np.empty(2)]
     dt = 1e-3
     for k in range(2000):
         assert rk4_step(2, z, cmd, k * dt, dt, *args, *work) == 0

@@ -24,7 +24,6 @@ import math
 from enum import IntEnum
 
 import numba
-import numpy as np
 
 from ahv.control.smc import surface_rate, tsmc_control
 from ahv.dynamics.eom import DP, S, design_forces_at
@@ -71,7 +70,7 @@ def _guard(value, floor):
 
 @numba.njit(cache=True)
 def controller_kernel(
-    x, xa, c, v_c, v_c_dot, a_c, a_c_dot, first, cp, fp, dpd, ts, tst, tn, td, cdot, cmd, diag, work=None
+    x, xa, c, v_c, v_c_dot, a_c, a_c_dot, first, cp, fp, dpd, ts, tst, tn, td, cdot, cmd, diag, work
 ):  # fmt: skip
     """One sample of the Section 4 controller.
 
@@ -99,8 +98,8 @@ def controller_kernel(
         Receives (delta_e_c [rad], Phi_c).
     diag : ndarray
         Receives :data:`CONTROLLER_DIAG`.
-    work : ndarray (4, 4), optional
-        Scratch for the design-model forces (allocated when not given; a loop passes one).
+    work : ndarray (4, 4)
+        Scratch for the design-model forces.
 
     Returns
     -------
@@ -110,8 +109,6 @@ def controller_kernel(
     v, alpha, q, h, theta = x[S.V], x[S.ALPHA], x[S.Q], x[S.H], x[S.THETA]
     de = _guard(xa[0], cp[CP.DE_SECANT_MIN])
     ph = _guard(xa[2], cp[CP.PHI_SECANT_MIN])
-    if work is None:
-        work = np.empty((4, 4))
     st = design_forces_at(x, de, ph, fp, dpd, ts, tst, tn, td, work)  # rows (de,ph), (0,ph), (de,0), (0,0)
     if st != OK:
         return st

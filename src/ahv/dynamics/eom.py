@@ -88,10 +88,12 @@ N_DP = len(DP)
 
 
 @numba.njit(cache=True, inline="always")
-def forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, cache=None):
+def forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, diag, cache=None):
     """(L, D, M_y, T, N_f, N_a, status) at state ``x`` and input ``u``, scaled by the Eq. (59) factors.
 
-    ``cache``: an optional table corner cache (:func:`ahv.table.new_corner_cache`) for repeated lookups.
+    ``diag``: receives the direct force model's diagnostics (length ``N_DIAG``), or length 0 to skip them
+    (unused with the table); the caller passes it so that this function never allocates. ``cache``: an
+    optional table corner cache (:func:`ahv.table.new_corner_cache`) for repeated lookups.
     """
     if dp[DP.FORCE_SOURCE] > 0.5:
         lift, drag, mom, thrust, n_f, n_a, st = table_lookup_kernel(
@@ -101,7 +103,7 @@ def forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, cache=None):
     else:
         lift, drag, mom, thrust, n_f, n_a, st = forces_rates_kernel(
             x[S.H], x[S.V], x[S.ALPHA], x[S.ETA_F], x[S.ETA_A], u[0], u[1],
-            x[S.Q], x[S.ETA_F_DOT], x[S.ETA_A_DOT], fp, np.empty(0),
+            x[S.Q], x[S.ETA_F_DOT], x[S.ETA_A_DOT], fp, diag,
         )  # fmt: skip
     k = dp[DP.K_RHO]  # density factor: every pressure and mass flow of the inviscid model scales with rho
     drag *= dp[DP.K_D]
@@ -195,8 +197,8 @@ def rhs_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out, c
     for i in range(N_STATES):
         if not math.isfinite(x[i]):
             return NONFINITE
-    lift, drag, mom, thrust, n_f, n_a, st = forces_at(
-        x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, cache
+    lift, drag, mom, thrust, n_f, n_a, st = forces_at(  # out[:0]: an empty diag view, no allocation
+        x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out[:0], cache
     )
     if st != OK:
         return st

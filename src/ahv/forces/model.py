@@ -724,7 +724,7 @@ def design_forces_kernel(h, v, alpha, delta_e, phi, q, p, out):
     """
     nan = np.nan
     if p[P.OPT_PISTON] > 0.5 and q != 0.0:
-        no_diag = np.empty(0)
+        no_diag = out[0, :0]  # an empty view: no diagnostics, no allocation
         status = OK
         for k in range(4):
             de_k = delta_e if k == 0 or k == 2 else 0.0

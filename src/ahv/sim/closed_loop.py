@@ -73,15 +73,12 @@ def command_at(t, base, profile):
 
 
 @numba.njit(cache=True, inline="always")
-def _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, dz, u=None, cache=None):
+def _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, dz, u, cache=None):
     """dz/dt of plant + actuators for held actuator commands ``cmd``; returns the plant status.
 
-    ``u`` (2,): scratch for the plant input (allocated when not given); ``cache``: an optional table corner
-    cache. The plant reads ``z[:9]`` and the actuators ``z[9:13]`` in place: slicing per stage costs more
-    than the arithmetic.
+    ``u`` (2,): scratch for the plant input; ``cache``: an optional table corner cache. The plant reads
+    ``z[:9]`` and the actuators ``z[9:13]`` in place: slicing per stage costs more than the arithmetic.
     """
-    if u is None:
-        u = np.empty(2)
     u[0] = z[N_STATES]
     u[1] = z[N_STATES + 2]
     st = rhs_kernel(model, z, u, fp, dp, ts, tst, tn, td, dz, cache)
@@ -95,14 +92,13 @@ def _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, dz, u=None,
 
 
 @numba.njit(cache=True)
-def rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, acc, k, zt, u=None, cache=None):
+def rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, acc, k, zt, u, cache=None):
     """One classical RK4 step of plant + actuators with the actuator commands ``cmd`` held; updates ``z``.
 
     ``acc``, ``k`` and ``zt`` are work arrays of length N_Z, ``u`` a (2,) scratch array, ``cache`` an
     optional table corner cache. Returns the first non-OK plant status (``z`` is then left unchanged).
+    Allocates nothing.
     """
-    if u is None:
-        u = np.empty(2)
     # one loop over the stages, so the inlined right-hand side is compiled once, not four times; ``acc``
     # sums k1 + 2 k2 + 2 k3 + k4 in the order the closed formula evaluates it
     for i in range(N_Z):
@@ -181,6 +177,7 @@ def run_kernel(
     cdot = np.zeros(N_C)
     cmd = np.zeros(2)
     diag = np.zeros(_NDIAG)
+    no_diag = np.empty(0)  # the direct force model's diagnostics: none
     vf, vf_dot = command_at(0.0, v_base, v_profile)
     af, af_dot = command_at(0.0, a_base, a_profile)
     decay = math.exp(-dt / tau_pre) if tau_pre > 0.0 else 0.0
@@ -215,7 +212,9 @@ def run_kernel(
         if step % save_every == 0:
             u[0] = z[N_STATES]
             u[1] = z[N_STATES + 2]
-            lift, drag, mom, thrust, _, _, st = forces_at(z[:N_STATES], u, fp, dp, ts, tst, tn, td, cache)
+            lift, drag, mom, thrust, _, _, st = forces_at(
+                z[:N_STATES], u, fp, dp, ts, tst, tn, td, no_diag, cache
+            )
             if st != OK:
                 return rows, st, step
             row = out[rows]
