@@ -217,3 +217,25 @@ def test_plant_trim_is_computed_once_per_force_model_and_condition(monkeypatch):
     faster = base.model_copy(update={"flight": base.flight.model_copy(update={"mach": 8.2})})
     assert simulate(faster, force_model=fm)["V"][0] > first["V"][0]
     assert len(calls) == 3
+
+
+@pytest.mark.parametrize("source", ["table", "direct"])
+def test_the_closed_loop_allocates_nothing_per_step(source):
+    """What lets the per-step kernels compile without numba's runtime (ahv.sim.closed_loop): a run's number of
+    runtime allocations does not grow with its length (counted by numba's own allocation statistics)."""
+    from numba.core.runtime import _nrt_python, rtsys
+
+    short = load_scenario("fig3").model_copy(update={"force_source": source, "duration_s": 0.05})
+    long = short.model_copy(update={"duration_s": 0.5})
+    simulate(short)  # warm: compilation, trim and table loading allocate once
+    _nrt_python.memsys_enable_stats()
+    try:
+        counts = []
+        for scenario in (short, long):
+            before = rtsys.get_allocation_stats().alloc
+            r = simulate(scenario)
+            counts.append(rtsys.get_allocation_stats().alloc - before)
+            assert r.status == "ok"
+    finally:
+        _nrt_python.memsys_disable_stats()
+    assert counts[0] == counts[1] > 0  # the run allocates its work arrays, once

@@ -602,7 +602,9 @@ def new_corner_cache() -> np.ndarray:
     return np.full(CORNER_CACHE_SIZE, -1.0)
 
 
-@numba.njit(cache=True, fastmath={"contract", "reassoc"})
+# The corner sums below allocate nothing and compile without numba's runtime (``_nrt=False``: no reference
+# counting per call; the reason is in ahv.sim.closed_loop), like every per-step kernel of a simulation.
+@numba.njit(cache=True, fastmath={"contract", "reassoc"}, _nrt=False)
 def _cached_corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data, cache):
     """:func:`_corner_sum` through a cache of the cell's corners (same value to rounding).
 
@@ -644,7 +646,7 @@ def _cached_corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n
     return r0, r1, r2, r3, r4, r5, OK
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, policy, out):
     """Lift, drag, moment and thrust at eta_f = eta_a = 0 for four inputs, sharing one locate.
 
@@ -706,7 +708,7 @@ def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, policy
     return OK
 
 
-@numba.njit(cache=True, fastmath={"contract"})
+@numba.njit(cache=True, fastmath={"contract"}, _nrt=False)
 def _design_corner_sum(i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, de_i, de_t, de0_i, de0_t, ph_i, ph_t, ph0_i,
                        ph0_t, n, data, out):  # fmt: skip
     """Add the multilinear (L, D, M, T) of the four :func:`design_lookup_kernel` rows into ``out``.
@@ -746,7 +748,7 @@ def _design_corner_sum(i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, de_i, de_t, de0_i
                 out[k, 3] += wc * data[r, 3]
 
 
-@numba.njit(cache=True, fastmath={"contract"})
+@numba.njit(cache=True, fastmath={"contract"}, _nrt=False)
 def _corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data):
     """Multilinear value of the six outputs in cell (i0 .. i6) at fractions (t0 .. t6), and a status.
 
@@ -837,7 +839,7 @@ def _corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data)
     return lift, drag, moment, thrust, n_f, n_a, OK
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def _corner_sum_careful(base, s0, s1, s2, s3, s4, s5, t0, t1, t2, t3, t4, t5, t6, data):
     """Corner loop that skips zero weights and returns ``CHOKED`` on a NaN corner of non-zero weight.
 

@@ -68,7 +68,7 @@ def _guard(value, floor):
     return floor if value >= 0.0 else -floor
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)  # no reference counting (ahv.sim.closed_loop): it allocates nothing
 def controller_kernel(
     x, xa, c, v_c, v_c_dot, a_c, a_c_dot, first, cp, fp, dpd, ts, tst, tn, td, cdot, cmd, diag, work
 ):  # fmt: skip

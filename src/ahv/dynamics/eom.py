@@ -112,7 +112,7 @@ def forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, diag, cache=No
     return k * lift, k * drag, k * mom, k * thrust, k * n_f, k * n_a, st
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)  # no reference counting (ahv.sim.closed_loop): it allocates nothing
 def design_forces_at(x, delta_e, phi, fp, dp, tab_start, tab_step, tab_n, tab_data, out):
     """Rigid design-model forces at eta = 0 for the four inputs of the paper's Eq. (43).
 

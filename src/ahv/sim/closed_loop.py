@@ -13,6 +13,14 @@ many rows it wrote, so the partial result is kept.
 
 Everything is passed as arrays and the RHS is one statically known function, so numba's cache serves every
 model and force source without recompilation (ARCHITECTURE.md §3).
+
+No reference counting on the hot path: numba's runtime counts the references to an array with an atomic
+increment and decrement wherever a (numba-inlined) function receives one, and along this call tree that was
+some 200 atomic operations per step -- about half of a tabulated step's time (2.5 -> 1.3 us measured with
+``benchmarks/bench_sim.py``). So everything called once per step or stage (:func:`rk4_step`, the
+controller, the table and direct force kernels) compiles with numba's ``_nrt=False``: no runtime, hence no
+counting and no allocation -- they allocate nothing, every work array is passed in. :func:`run_kernel`
+keeps the runtime: it allocates those arrays, and they outlive every call.
 """
 
 from __future__ import annotations
@@ -91,7 +99,7 @@ def _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, dz, u, cach
     return OK
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)  # no reference counting: see the module docstring
 def rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, acc, k, zt, u, cache=None):
     """One classical RK4 step of plant + actuators with the actuator commands ``cmd`` held; updates ``z``.
 
