@@ -239,3 +239,22 @@ def test_the_closed_loop_allocates_nothing_per_step(source):
     finally:
         _nrt_python.memsys_disable_stats()
     assert counts[0] == counts[1] > 0  # the run allocates its work arrays, once
+
+
+def test_a_first_run_says_that_numba_is_compiling(monkeypatch, capsys):
+    """The ~40 s first run after an install is explained on stderr; a run done in time says nothing."""
+    import time
+    import types
+
+    import ahv.sim.simulate as sim_mod
+
+    monkeypatch.setattr(sim_mod, "run_kernel", types.SimpleNamespace(overloads={}))  # not compiled yet
+    with sim_mod._compile_notice(True, delay_s=0.0):
+        time.sleep(0.3)
+    assert "compiling the closed-loop kernels" in capsys.readouterr().err
+    with sim_mod._compile_notice(True, delay_s=5.0):  # finished before the delay
+        pass
+    with sim_mod._compile_notice(False, delay_s=0.0):  # progress off
+        time.sleep(0.3)
+    time.sleep(0.1)
+    assert capsys.readouterr().err == ""

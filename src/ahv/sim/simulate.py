@@ -5,8 +5,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
+import sys
+import threading
 import time
 
 import numpy as np
@@ -96,6 +99,29 @@ def _plant_trim(model: str, fm, table, mach: float, altitude_m: float):
     return op
 
 
+_COMPILE_NOTICE_S = 2.0  # choice: loading the cached kernels (a warm start) takes well under this
+
+
+@contextlib.contextmanager
+def _compile_notice(enabled: bool, delay_s: float = _COMPILE_NOTICE_S):
+    """Say on stderr why the run is slow when numba compiles the closed loop (first run after an install or
+    upgrade, ~40 s, cached on disk afterwards): only for the first run in a process, only if the block has
+    not finished after ``delay_s``."""
+    if not enabled or run_kernel.overloads:
+        yield
+        return
+    timer = threading.Timer(delay_s, lambda: print(
+        "compiling the closed-loop kernels (first run after installing ahv: ~40 s; numba caches them)...",
+        file=sys.stderr, flush=True,
+    ))  # fmt: skip
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()
+
+
 def simulate(scenario, *, force_model=None, table=None, progress: bool = False):
     """Run ``scenario`` (a :class:`~ahv.sim.scenario.Scenario`); return a :class:`~ahv.sim.results.SimResult`.
 
@@ -113,7 +139,8 @@ def simulate(scenario, *, force_model=None, table=None, progress: bool = False):
     table : ForceTable, optional
         Force table for ``force_source = "table"`` (default: the cached default table of ``force_model``).
     progress : bool
-        Show a progress bar for building the force table, if one is needed.
+        Show a progress bar for building the force table, if one is needed, and a notice on stderr while
+        numba compiles the kernels (the first run after an install).
     """
     from ahv.forces.model import ForceModel
     from ahv.sim.results import SimResult
@@ -124,47 +151,48 @@ def simulate(scenario, *, force_model=None, table=None, progress: bool = False):
         from ahv.table import cached_table
 
         table = cached_table(fm, progress=progress)
-    tab = table if scenario.force_source == "table" else None
-    p = scenario.perturbation
-    plant = DynamicModel(scenario.model, fm, table=tab, perturbation=(p.thrust, p.drag, p.moment))
-    pl = scenario.plant
-    if pl.active:  # off-nominal plant; the controller's design model stays nominal
-        plant.dp[DP.M] *= pl.mass_factor
-        plant.dp[DP.IY] *= pl.inertia_factor
-        plant.dp[DP.K_RHO] = pl.density_factor
-    # the controller's rigid design model (eta = 0): through the table's eta = 0 slice, 4x fewer corners
-    design = DynamicModel("rigid", fm, table=tab.rigid_slice() if tab is not None else None)
-    op = _plant_trim(scenario.model, fm, tab, scenario.flight.mach, scenario.flight.altitude_m)
-    act = ActuatorParams()
-    z0 = np.zeros(N_Z)
-    z0[:N_STATES] = op.x
-    z0[N_STATES], z0[N_STATES + 2] = op.u
-    off = scenario.initial_offset
-    z0[S.V] += off.V_m_s
-    z0[S.ALPHA] += off.alpha_deg * DEG
-    z0[S.THETA] += off.alpha_deg * DEG  # keep gamma = 0: the offset is a pitch attitude error
-    z0[S.Q] += off.q_deg_s * DEG
-    z0[S.H] += off.h_m
-    c0 = np.zeros(N_C)
-    c0[C.L2_HAT] = scenario.controller.l2_hat_alpha0
-    c0[C.D_HAT_Q] = scenario.controller.d_hat_q0
-    cp = controller_parameters(scenario.controller)
-    dt = scenario.dt_s
-    n_steps = round(scenario.duration_s / dt)
-    save_every = max(1, round(1.0 / (dt * scenario.save_rate_hz)))
-    d = scenario.disturbance
-    dist = np.array([
-        float(d.enabled), d.alpha_amplitude_deg_s * DEG, d.alpha_omega_rad_s,
-        d.q_amplitude_deg_s2 * DEG, d.q_omega_rad_s, d.alpha_phase_rad, d.q_phase_rad,
-    ])  # fmt: skip
-    out = np.full((n_steps // save_every + 1, N_CHANNELS), np.nan)
-    rows, status, step = run_kernel(
-        int(plant.model), z0, c0, n_steps, dt, save_every,
-        float(op.x[S.V]), _profile(scenario.commands.velocity, 1.0),
-        float(op.x[S.ALPHA]), _profile(scenario.commands.alpha, DEG),
-        scenario.commands.prefilter_time_constant_s,
-        cp, fm.params, plant.dp, design.dp, act.to_array(), dist, *plant.tab, *design.tab, out,
-    )  # fmt: skip
+    with _compile_notice(progress):  # the trim and the run compile on a first run
+        tab = table if scenario.force_source == "table" else None
+        p = scenario.perturbation
+        plant = DynamicModel(scenario.model, fm, table=tab, perturbation=(p.thrust, p.drag, p.moment))
+        pl = scenario.plant
+        if pl.active:  # off-nominal plant; the controller's design model stays nominal
+            plant.dp[DP.M] *= pl.mass_factor
+            plant.dp[DP.IY] *= pl.inertia_factor
+            plant.dp[DP.K_RHO] = pl.density_factor
+        # the controller's rigid design model (eta = 0): through the table's eta = 0 slice, 4x fewer corners
+        design = DynamicModel("rigid", fm, table=tab.rigid_slice() if tab is not None else None)
+        op = _plant_trim(scenario.model, fm, tab, scenario.flight.mach, scenario.flight.altitude_m)
+        act = ActuatorParams()
+        z0 = np.zeros(N_Z)
+        z0[:N_STATES] = op.x
+        z0[N_STATES], z0[N_STATES + 2] = op.u
+        off = scenario.initial_offset
+        z0[S.V] += off.V_m_s
+        z0[S.ALPHA] += off.alpha_deg * DEG
+        z0[S.THETA] += off.alpha_deg * DEG  # keep gamma = 0: the offset is a pitch attitude error
+        z0[S.Q] += off.q_deg_s * DEG
+        z0[S.H] += off.h_m
+        c0 = np.zeros(N_C)
+        c0[C.L2_HAT] = scenario.controller.l2_hat_alpha0
+        c0[C.D_HAT_Q] = scenario.controller.d_hat_q0
+        cp = controller_parameters(scenario.controller)
+        dt = scenario.dt_s
+        n_steps = round(scenario.duration_s / dt)
+        save_every = max(1, round(1.0 / (dt * scenario.save_rate_hz)))
+        d = scenario.disturbance
+        dist = np.array([
+            float(d.enabled), d.alpha_amplitude_deg_s * DEG, d.alpha_omega_rad_s,
+            d.q_amplitude_deg_s2 * DEG, d.q_omega_rad_s, d.alpha_phase_rad, d.q_phase_rad,
+        ])  # fmt: skip
+        out = np.full((n_steps // save_every + 1, N_CHANNELS), np.nan)
+        rows, status, step = run_kernel(
+            int(plant.model), z0, c0, n_steps, dt, save_every,
+            float(op.x[S.V]), _profile(scenario.commands.velocity, 1.0),
+            float(op.x[S.ALPHA]), _profile(scenario.commands.alpha, DEG),
+            scenario.commands.prefilter_time_constant_s,
+            cp, fm.params, plant.dp, design.dp, act.to_array(), dist, *plant.tab, *design.tab, out,
+        )  # fmt: skip
     if status == OK:
         kind, message = "ok", ""
     else:
