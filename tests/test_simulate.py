@@ -242,7 +242,7 @@ def test_the_closed_loop_allocates_nothing_per_step(source):
 
 
 def test_a_first_run_says_that_numba_is_compiling(monkeypatch, capsys):
-    """The ~40 s first run after an install is explained on stderr; a run done in time says nothing."""
+    """The ~30 s first run after an install is explained on stderr; a run done in time says nothing."""
     import time
     import types
 

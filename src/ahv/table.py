@@ -526,7 +526,7 @@ def _locate_state(h, v, alpha, eta_f, eta_a, start, step, n, policy):
     return i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, st
 
 
-@numba.njit(cache=True, fastmath={"contract"}, inline="always")
+@numba.njit(cache=True, fastmath={"contract"}, _nrt=False)
 def table_lookup_kernel(
     h, v, alpha, eta_f, eta_a, delta_e, phi, start, step, n, data, policy=POLICY_ERROR, cache=None
 ):  # fmt: skip

@@ -105,13 +105,13 @@ _COMPILE_NOTICE_S = 2.0  # choice: loading the cached kernels (a warm start) tak
 @contextlib.contextmanager
 def _compile_notice(enabled: bool, delay_s: float = _COMPILE_NOTICE_S):
     """Say on stderr why the run is slow when numba compiles the closed loop (first run after an install or
-    upgrade, ~40 s, cached on disk afterwards): only for the first run in a process, only if the block has
+    upgrade, ~30 s, cached on disk afterwards): only for the first run in a process, only if the block has
     not finished after ``delay_s``."""
     if not enabled or run_kernel.overloads:
         yield
         return
     timer = threading.Timer(delay_s, lambda: print(
-        "compiling the closed-loop kernels (first run after installing ahv: ~40 s; numba caches them)...",
+        "compiling the closed-loop kernels (first run after installing ahv: ~30 s; numba caches them)...",
         file=sys.stderr, flush=True,
     ))  # fmt: skip
     timer.daemon = True
