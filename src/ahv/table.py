@@ -526,6 +526,9 @@ def _locate_state(h, v, alpha, eta_f, eta_a, start, step, n, policy):
     return i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, st
 
 
+# The lookup kernels from here on (this one, the corner sums, the design lookup) allocate nothing and compile
+# without numba's runtime (``_nrt=False``: no reference counting per call; the reason is in
+# ahv.sim.closed_loop), like every per-step kernel of a simulation.
 @numba.njit(cache=True, fastmath={"contract"}, _nrt=False)
 def table_lookup_kernel(
     h, v, alpha, eta_f, eta_a, delta_e, phi, start, step, n, data, policy=POLICY_ERROR, cache=None
@@ -602,8 +605,6 @@ def new_corner_cache() -> np.ndarray:
     return np.full(CORNER_CACHE_SIZE, -1.0)
 
 
-# The corner sums below allocate nothing and compile without numba's runtime (``_nrt=False``: no reference
-# counting per call; the reason is in ahv.sim.closed_loop), like every per-step kernel of a simulation.
 @numba.njit(cache=True, fastmath={"contract", "reassoc"}, _nrt=False)
 def _cached_corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data, cache):
     """:func:`_corner_sum` through a cache of the cell's corners (same value to rounding).
