@@ -11,7 +11,7 @@ from ahv.errors import EnvelopeError, NonFiniteInputError
 
 # U.S. Standard Atmosphere 1976 (NOAA-S/T 76-1562), Table I, geometric altitude: T [K], p [Pa], rho [kg/m^3],
 # as printed (5 significant figures). 0.5/1/10/77/86 km as also quoted from the report by poliastro's
-# COESA76 tests; 26 km from MODEL_NOTES §12 (6 figures).
+# COESA76 tests; 26 km from model notes §12 (6 figures).
 PUBLISHED = {
     0.0: ("288.15", "1.01325E5", "1.2250"),
     500.0: ("284.90", "9.5461E4", "1.1673"),

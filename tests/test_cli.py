@@ -30,7 +30,7 @@ def test_atmosphere_json_has_unit_named_keys_and_values():
     assert data["density_kg_m3"] == s.density
     assert data["speed_of_sound_m_s"] == s.speed_of_sound
     assert data["geopotential_altitude_m"] == s.geopotential_altitude
-    # MODEL_NOTES §12 free stream at 26 km geometric: T = 222.544 K, p = 2188.37 Pa.
+    # model notes §12 free stream at 26 km geometric: T = 222.544 K, p = 2188.37 Pa.
     assert data["temperature_K"] == pytest.approx(222.544, abs=5e-4)
     assert data["pressure_Pa"] == pytest.approx(2188.37, abs=1e-2)
 
@@ -39,7 +39,7 @@ def test_atmosphere_free_stream_at_mach_8():
     r = run("atmosphere", "--altitude-m", "26000", "--mach", "8", "--json")
     assert r.returncode == 0, r.stderr
     data = json.loads(r.stdout)
-    # MODEL_NOTES §12: V(M8) = 2392.45 m/s, q = 98 039 Pa, T_t = 3071.1 K (perfect gas, gamma = 1.4).
+    # model notes §12: V(M8) = 2392.45 m/s, q = 98 039 Pa, T_t = 3071.1 K (perfect gas, gamma = 1.4).
     assert data["velocity_m_s"] == pytest.approx(2392.45, rel=1e-5)
     assert data["dynamic_pressure_Pa"] == pytest.approx(98_039, rel=1e-4)
     assert data["total_temperature_K"] == pytest.approx(3071.1, rel=1e-4)

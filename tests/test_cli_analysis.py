@@ -20,7 +20,7 @@ def test_modes_json_lists_labelled_modes():
     for m in data["modes"]:
         assert set(m) >= {"real", "imag", "label", "wn_rad_s", "zeta"}
     flex = sorted(m["wn_rad_s"] for m in data["modes"] if m["label"] == "flex")
-    # in-vacuo cantilever frequencies 16.03 and 19.57 rad/s (MODEL_NOTES §4.2), moved < 10 % by the air
+    # in-vacuo cantilever frequencies 16.03 and 19.57 rad/s (model notes §4.2), moved < 10 % by the air
     assert abs(flex[0] / 16.03 - 1) < 0.1 and abs(flex[1] / 19.57 - 1) < 0.1
 
 

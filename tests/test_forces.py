@@ -1,4 +1,4 @@
-"""The first-principles force model: MODEL_NOTES §12 vectors, independent re-integration, signs, errors."""
+"""The first-principles force model: model notes §12 vectors, independent re-integration, signs, errors."""
 
 import dataclasses
 import math
@@ -24,7 +24,7 @@ RIGID_TRIM = (26_000.0, V8, 3.695 * D2R, 0.0, 0.0, 10.087 * D2R, 0.264)  # paper
 
 @pytest.fixture(scope="module")
 def notes_model():
-    # MODEL_NOTES §12 combustor/nozzle vectors: c_p = 1004.5 J/(kg K), eta_c = 1, inviscid.
+    # model notes §12 combustor/nozzle vectors: c_p = 1004.5 J/(kg K), eta_c = 1, inviscid.
     v = Vehicle()
     engine = dataclasses.replace(v.engine, cp=1004.5, eta_c=1.0)
     return ForceModel(dataclasses.replace(v, engine=engine), ForceOptions(viscous=False))
@@ -41,7 +41,7 @@ def diag(m, *state):
 
 def test_model_notes_vectors_at_rigid_trim(notes_model):
     d = diag(notes_model, *RIGID_TRIM)
-    expected = {  # MODEL_NOTES §12 (printed digits -> relative tolerance)
+    expected = {  # model notes §12 (printed digits -> relative tolerance)
         "QBAR": (98_039, 1e-5),
         "BETA_BOW": (15.4223 * D2R, 1e-5),
         "MACH_1": (5.7849, 2e-5),
@@ -63,8 +63,8 @@ def test_model_notes_vectors_at_rigid_trim(notes_model):
     }
     for key, (value, rtol) in expected.items():
         assert d[key] == pytest.approx(value, rel=rtol), key
-    assert d["SPILL"] == 1.0  # MODEL_NOTES §2.3: the vehicle spills at the M8/26 km trim
-    assert 228.0 <= d["MDOT"] <= 241.0  # kg/s per m of span, MODEL_NOTES §2.3
+    assert d["SPILL"] == 1.0  # model notes §2.3: the vehicle spills at the M8/26 km trim
+    assert 228.0 <= d["MDOT"] <= 241.0  # kg/s per m of span, model notes §2.3
 
 
 def test_combustor_at_flexible_trim_phi(notes_model):
@@ -75,7 +75,7 @@ def test_combustor_at_flexible_trim_phi(notes_model):
 
 
 def test_generalised_forces_match_independent_quadrature(model):
-    """N_f, N_a from the kernel vs scipy.quad of the panel loads times the mode shapes (MODEL_NOTES §4.3)."""
+    """N_f, N_a from the kernel vs scipy.quad of the panel loads times the mode shapes (model notes §4.3)."""
     state = (26_000.0, V8, 2.9 * D2R, 5.0, 2.0, 11.0 * D2R, 0.29)
     f = model.evaluate(*state, diagnostics=True)
     d = f.diagnostics
@@ -130,7 +130,7 @@ def test_lift_slope_positive_and_thrust_increases_with_phi(model, mach, h):
 
 
 def test_elevator_trailing_edge_down_pitches_nose_down(model):
-    # Elevator aft of the CG (MODEL_NOTES §1.2 choice): more TE-down -> more lift, nose-down moment.
+    # Elevator aft of the CG (model notes §1.2 choice): more TE-down -> more lift, nose-down moment.
     lo, hi = (model.evaluate(*RIGID_TRIM[:5], de * D2R, 0.264) for de in (8.0, 12.0))
     assert hi.moment < lo.moment
     assert hi.lift > lo.lift
@@ -143,7 +143,7 @@ def test_flexible_forebody_deflection_turns_the_bow_shock(model):
     d1 = diag(model, 26_000.0, V8, 3.695 * D2R, 6.3035, 0.0, 10.087 * D2R, 0.264)
     assert d1["THETA_BOW"] - d0["THETA_BOW"] == pytest.approx(fore.tip_slope_per_eta * 6.3035, rel=1e-12)
     assert d1["BETA_BOW"] > d0["BETA_BOW"]
-    # MODEL_NOTES §1.3: the paper's flexible trim keeps the bow turning of the rigid trim (9.905 vs 9.895 deg)
+    # model notes §1.3: the paper's flexible trim keeps the bow turning of the rigid trim (9.905 vs 9.895 deg)
     d_flex = diag(model, 26_000.0, V8, 2.967 * D2R, 6.3035, 2.290, 10.946 * D2R, 0.2935)
     assert d_flex["THETA_BOW"] / D2R == pytest.approx(9.905, abs=0.002)
 
@@ -165,7 +165,7 @@ def test_kernel_and_wrapper_agree_exactly(model):
 
 
 def test_choking_phi_raises_with_the_limit(model):
-    # Phi_max = 0.768 at eta_c = 1 (MODEL_NOTES §3.2) scales as 1/eta_c: 0.94 at the default eta_c = 0.82
+    # Phi_max = 0.768 at eta_c = 1 (model notes §3.2) scales as 1/eta_c: 0.94 at the default eta_c = 0.82
     with pytest.raises(ThermalChokingError, match=r"phi=1 exceeds the thermal-choking limit phi_max=0.94"):
         model.evaluate(*RIGID_TRIM[:6], 1.0)
 

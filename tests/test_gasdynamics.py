@@ -8,7 +8,7 @@ Oracles, named in each test:
   the closed forms or seeds used by the kernels. Downstream temperature and total pressure come from energy
   conservation and the isentropic relation, not from the Rankine-Hugoniot forms the kernels use.
 * **pygasflow 1.4** (independent code; its inverses are bisections, hence the looser tolerances).
-* **MODEL_NOTES §12** unit-test vectors (printed digits set the tolerance).
+* **model notes §12** unit-test vectors (printed digits set the tolerance).
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ def _mp_solve(f, lo, hi):
 
 
 def mp_theta_of_beta(m, beta, g):
-    """theta-beta-M relation (Anderson eq. 4.17; MODEL_NOTES §2.1)."""
+    """theta-beta-M relation (Anderson eq. 4.17; model notes §2.1)."""
     return mp.atan(2 * mp.cot(beta) * (m**2 * mp.sin(beta) ** 2 - 1) / (m**2 * (g + mp.cos(2 * beta)) + 2))
 
 
@@ -483,9 +483,9 @@ def test_rayleigh_vs_pygasflow():
     assert_rel(gd.mach_from_rayleigh_total_temperature_ratio(r, False), sub, 1e-10, "sub")
 
 
-# --- MODEL_NOTES §12 vectors (gamma = 1.4; freestream US76 26 km: T = 222.544 K, p = 2188.37 Pa) -----------
+# --- model notes §12 vectors (gamma = 1.4; freestream US76 26 km: T = 222.544 K, p = 2188.37 Pa) -----------
 T_INF, P_INF = 222.544, 2188.37
-R_NOTES = 287.05  # MODEL_NOTES §0 / §12 (ahv.constants.R_AIR = 287.0531 differs in the 6th digit)
+R_NOTES = 287.05  # model notes §0 / §12 (ahv.constants.R_AIR = 287.0531 differs in the 6th digit)
 
 
 def _bow():
@@ -493,7 +493,7 @@ def _bow():
 
 
 def test_notes_bow_shock():
-    # MODEL_NOTES §12 "Bow shock": theta = 9.895 deg -> beta = 15.4223 deg, M1 = 5.7849, p1 = 11,190.7 Pa
+    # model notes §12 "Bow shock": theta = 9.895 deg -> beta = 15.4223 deg, M1 = 5.7849, p1 = 11,190.7 Pa
     # (5.1137 p_inf), T1 = 399.20 K, T_t1 = 3071.1 K.
     s = _bow()
     assert math.degrees(s.beta) == pytest.approx(15.4223, abs=5e-5)
@@ -505,7 +505,7 @@ def test_notes_bow_shock():
 
 
 def test_notes_cubic_roots():
-    # MODEL_NOTES §2.1 / §12: M = 8, theta = 9.9 deg: sin^2(beta) = {0.003353, 0.070764, 0.998516}, the middle
+    # model notes §2.1 / §12: M = 8, theta = 9.9 deg: sin^2(beta) = {0.003353, 0.070764, 0.998516}, the middle
     # one weak; beta = 15.427 deg. The other two roots via numpy on the same cubic (Anderson §4.3 form).
     m, th = 8.0, math.radians(9.9)
     s = gd.oblique_shock(m, th)
@@ -520,7 +520,7 @@ def test_notes_cubic_roots():
 
 
 def test_notes_upper_surface_expansion():
-    # MODEL_NOTES §12 "Upper surface": expansion of 0.695 deg from M 8 -> M = 8.1721, p = 1905.58 Pa,
+    # model notes §12 "Upper surface": expansion of 0.695 deg from M 8 -> M = 8.1721, p = 1905.58 Pa,
     # T = 213.92 K.
     e = gd.prandtl_meyer_expansion(8.0, math.radians(0.695))
     assert e.mach2 == pytest.approx(8.1721, abs=5e-5)
@@ -529,7 +529,7 @@ def test_notes_upper_surface_expansion():
 
 
 def test_notes_elevator():
-    # MODEL_NOTES §12 "Elevator", theta = 13.782 deg: lower side beta = 19.517 deg, p = 17,872 Pa; upper side
+    # model notes §12 "Elevator", theta = 13.782 deg: lower side beta = 19.517 deg, p = 17,872 Pa; upper side
     # expansion M = 13.476, p = 67.28 Pa.
     th = math.radians(13.782)
     lower = gd.oblique_shock(8.0, th)
@@ -541,7 +541,7 @@ def test_notes_elevator():
 
 
 def test_notes_nacelle_expansion():
-    # MODEL_NOTES §12 "Nacelle": region 1 (from the bow shock) expanded by tau_1l = 6.2 deg -> M = 6.7518,
+    # model notes §12 "Nacelle": region 1 (from the bow shock) expanded by tau_1l = 6.2 deg -> M = 6.7518,
     # p = 4290.3 Pa.
     s = _bow()
     e = gd.prandtl_meyer_expansion(s.mach2, math.radians(6.2))
@@ -552,7 +552,7 @@ def test_notes_nacelle_expansion():
 
 
 def test_notes_choking_ratio():
-    # MODEL_NOTES §3.2 / §12: F(M) = M^2 (1 + (g-1)M^2/2)/(1 + g M^2)^2 = (T0/T0*) / (2(g+1));
+    # model notes §3.2 / §12: F(M) = M^2 (1 + (g-1)M^2/2)/(1 + g M^2)^2 = (T0/T0*) / (2(g+1));
     # F(1) = 1/(2(g+1)) = 0.208333; choking at T03/T02 = 1/(T0/T0*(M2)) = 1.8529 with M2 = M1 (A_d = 1).
     assert gd.rayleigh_total_temperature_ratio(1.0) / (2 * (G + 1)) == pytest.approx(0.208333, abs=5e-7)
     m1 = _bow().mach2
@@ -562,12 +562,12 @@ def test_notes_choking_ratio():
 
 
 def test_notes_combustor_and_nozzle():
-    # MODEL_NOTES §12 "Combustor"/"Nozzle" (A_d = 1, H_f = 1.2e8, f_st = 0.0292, c_p = 1004.5, eta_c = 1):
+    # model notes §12 "Combustor"/"Nozzle" (A_d = 1, H_f = 1.2e8, f_st = 0.0292, c_p = 1004.5, eta_c = 1):
     # Phi = 0.264: T03 = 3985.0 K, M3 = 2.5740, p3 = 52,111 Pa, T3 = 1713.9 K; A_n = 6.35: M_e = 4.5952,
     # p_e = 3067.1 Pa, T_e = 762.9 K, V_e = 2544.4 m/s. Phi = 0.2935: T03 = 4086.2 K, M3 = 2.4424,
     # p3 = 57,265 Pa.
     # Only the gas dynamics is under test: T02 = T_t1 (adiabatic shock; station 2 = station 1) and
-    # T03 = T02 + Phi f_st H_f / (c_p (1 + Phi f_st)) (MODEL_NOTES §3.2). The printed T03 is rounded: p3 moves
+    # T03 = T02 + Phi f_st H_f / (c_p (1 + Phi f_st)) (model notes §3.2). The printed T03 is rounded: p3 moves
     # by ~50 Pa/K, so the chain starts from the unrounded T03.
     s = _bow()
     m2, p2 = s.mach2, s.pressure_ratio * P_INF

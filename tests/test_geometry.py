@@ -1,4 +1,4 @@
-"""Derived geometry (ahv.forces.geometry) against MODEL_NOTES §1.1-§1.2, §2.3-§2.4 and §12."""
+"""Derived geometry (ahv.forces.geometry) against model notes §1.1-§1.2, §2.3-§2.4 and §12."""
 
 import dataclasses
 import math
@@ -18,7 +18,7 @@ VG = vehicle_geometry(V)
 @pytest.mark.parametrize(
     ("name", "x", "z"),
     [
-        # MODEL_NOTES §1.2 key-point table (SI, nose origin, x aft, z up)
+        # model notes §1.2 key-point table (SI, nose origin, x aft, z up)
         ("nose", 0.0, 0.0),
         ("trailing_edge", 30.48, 1.5974),
         ("ramp_end", 14.32, -1.5556),
@@ -36,12 +36,12 @@ def test_key_points_model_notes_1_2(name, x, z):
 
 
 def test_engine_centreline_model_notes_1_2():
-    # MODEL_NOTES §1.2: engine centreline 2.089 m below the CG
+    # model notes §1.2: engine centreline 2.089 m below the CG
     assert VG.cg[1] - VG.z_engine_centreline == pytest.approx(2.089, abs=5e-4)
 
 
 def test_tau2_closure_model_notes_1_1():
-    # MODEL_NOTES §1.1 / §12: tau2 = 14.402 deg (SI inputs); paper appendix 14.41 deg
+    # model notes §1.1 / §12: tau2 = 14.402 deg (SI inputs); paper appendix 14.41 deg
     chk = closure_check(V)
     assert math.degrees(chk.tau2_derived) == pytest.approx(14.402, abs=1e-3)
     assert abs(math.degrees(chk.tau2_derived) - 14.41) < 0.01
@@ -54,7 +54,7 @@ def test_tau2_closure_model_notes_1_1():
 
 
 def test_tau2_closure_with_foot_inputs():
-    # MODEL_NOTES §1.1: 14.408 deg with the original imperial lengths (100, 47, 33, 20 ft)
+    # model notes §1.1: 14.408 deg with the original imperial lengths (100, 47, 33, 20 ft)
     g = Geometry(L=100 * FT, L_f=47 * FT, L_a=33 * FT, L_n=20 * FT, h_i=3.5 * FT, x_cg=55 * FT, x_cs=30 * FT)
     v = dataclasses.replace(V, geometry=g)
     chk = closure_check(v)
@@ -64,24 +64,24 @@ def test_tau2_closure_with_foot_inputs():
 
 
 def test_lip_angle_model_notes_2_3():
-    # MODEL_NOTES §2.3 / §12: atan((L_f tan tau1l + h_i)/L_f) = 10.378 deg
+    # model notes §2.3 / §12: atan((L_f tan tau1l + h_i)/L_f) = 10.378 deg
     assert math.degrees(VG.lip_angle) == pytest.approx(10.378, abs=5e-4)
     assert VG.r_lip == pytest.approx(math.hypot(14.32, 2.6226), abs=1e-3)
 
 
 def test_panel_lengths_model_notes_1_2():
-    # MODEL_NOTES §1.2: upper 30.522, lower forebody 14.404, nacelle bottom 6.096, aftbody 10.545 m
+    # model notes §1.2: upper 30.522, lower forebody 14.404, nacelle bottom 6.096, aftbody 10.545 m
     assert VG.upper_length == pytest.approx(30.522, abs=5e-4)
     assert VG.lower_forebody_length == pytest.approx(14.404, abs=5e-4)
     assert VG.nacelle_length == pytest.approx(6.096, abs=5e-4)
-    # aftbody from the closed contour: hypot(10.064, 3.1530) = 10.5464 (computed); MODEL_NOTES prints
+    # aftbody from the closed contour: hypot(10.064, 3.1530) = 10.5464 (computed); the model notes print
     # 10.545, between this and the L_a-based 10.06 / cos(17.402 deg) = 10.5425
     assert VG.aftbody_length == pytest.approx(math.hypot(30.48 - 20.416, 1.597389 + 1.555650), abs=1e-5)
     assert VG.aftbody_length == pytest.approx(10.545, abs=2e-3)
 
 
 def test_normals_model_notes_2_4():
-    # MODEL_NOTES §2.4 outward-normal table
+    # model notes §2.4 outward-normal table
     t1u, t1l, ta = VG.tau1u, VG.tau1l, VG.tau_aft
     assert VG.n_upper == pytest.approx((-math.sin(t1u), math.cos(t1u)))
     assert VG.n_lower_forebody == pytest.approx((-math.sin(t1l), -math.cos(t1l)))

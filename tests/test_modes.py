@@ -243,7 +243,7 @@ def test_stiff_beams_give_rigid(systems):
 
 
 def test_strong_reading_options(systems):
-    """Report the SCFDM aeroelastic modes for each documented reading (MODEL_NOTES §5.3). With psi_a of the
+    """Report the SCFDM aeroelastic modes for each documented reading (model notes §5.3). With psi_a of the
     opposite sign to psi_f (psi_a_sign=-1, the kinetic-energy form) both aeroelastic modes are oscillatory;
     the printed same-sign form is reported only."""
     print("\nSCFDM aeroelastic modes by reading option (paper: -2.344 ± 44.9i, -1.112 ± 26.045i):")

@@ -1,4 +1,4 @@
-"""Beam modes (ahv.forces.structure) against MODEL_NOTES §4/§8/§12, mpmath and scipy quadrature."""
+"""Beam modes (ahv.forces.structure) against model notes §4/§8/§12, mpmath and scipy quadrature."""
 
 import math
 
@@ -21,7 +21,7 @@ MODES = {"fore": FORE_MODE, "aft": AFT_MODE}
 # --- nondimensional cantilever constants ------------------------------------------------------------------
 def test_beta1_is_first_cantilever_root():
     # Blevins, Formulas for Natural Frequency and Mode Shape, Table 8-1: beta_1 L = 1.87510407;
-    # MODEL_NOTES §12: 1.8751041.
+    # model notes §12: 1.8751041.
     assert BETA1 == pytest.approx(1.87510407, abs=5e-9)
     assert round(BETA1, 7) == 1.8751041
     assert abs(st.cantilever_characteristic(BETA1)) < 1e-14
@@ -31,7 +31,7 @@ def test_beta1_is_first_cantilever_root():
 
 
 def test_nondimensional_constants_model_notes_12():
-    # MODEL_NOTES §12: sigma = 0.7340955, Phi'(1) = 2.75301, int Phi = 0.78299;
+    # model notes §12: sigma = 0.7340955, Phi'(1) = 2.75301, int Phi = 0.78299;
     # §4.2: Phi(1) = 2, int Phi^2 = 1
     assert SIGMA1 == pytest.approx(0.7340955, abs=5e-8)
     assert st.mode_slope(1.0) == pytest.approx(2.75301, abs=5e-6)
@@ -77,11 +77,11 @@ def test_njit_equals_pure_python_and_arrays():
         assert isinstance(kernel(0.3), float)
 
 
-# --- dimensional modes, MODEL_NOTES §8 / §4.2 ------------------------------------------------------------
+# --- dimensional modes, model notes §8 / §4.2 ------------------------------------------------------------
 @pytest.mark.parametrize(
     ("name", "omega", "tip", "tip_slope", "lam", "psi"),
     [
-        # MODEL_NOTES §8 (derived there from the paper appendix; SI per unit span)
+        # model notes §8 (derived there from the paper appendix; SI per unit span)
         ("fore", 16.0292, 0.0248795, 2.04336e-3, 62.943, 766.38),
         ("aft", 19.5703, 0.0224981, 2.25720e-3, 69.605, 693.77),
     ],
@@ -97,7 +97,7 @@ def test_modes_model_notes_8(name, omega, tip, tip_slope, lam, psi):
 
 
 def test_frequencies_hz_and_damping_model_notes_4_2():
-    # MODEL_NOTES §4.2 table: 2.551 Hz, 3.115 Hz; -zeta omega = -0.321 / -0.391 vs paper Table 2 WCFDM
+    # model notes §4.2 table: 2.551 Hz, 3.115 Hz; -zeta omega = -0.321 / -0.391 vs paper Table 2 WCFDM
     # real parts -0.32 (14.93 rad/s mode) and -0.39 (19.96 rad/s mode).
     assert FORE_MODE.frequency_hz == pytest.approx(2.551, abs=5e-4)
     assert AFT_MODE.frequency_hz == pytest.approx(3.115, abs=5e-4)
@@ -106,7 +106,7 @@ def test_frequencies_hz_and_damping_model_notes_4_2():
 
 
 def test_beam_lengths_and_mass_check_model_notes_4_1():
-    # MODEL_NOTES §4.1: beams are CG-to-nose and CG-to-tail; 6462 + 7903 = 14,365 kg/m = m (0.01 %)
+    # model notes §4.1: beams are CG-to-nose and CG-to-tail; 6462 + 7903 = 14,365 kg/m = m (0.01 %)
     assert FORE_MODE.length == 16.76
     assert AFT_MODE.length == pytest.approx(13.72, abs=1e-12)
     m_beams = V.mass.mhat_f * FORE_MODE.length + V.mass.mhat_a * AFT_MODE.length
@@ -171,20 +171,20 @@ def test_boundary_conditions(name):
 
 
 def test_flexible_trim_deflections_model_notes_8():
-    # MODEL_NOTES §8 at paper Table 1 flexible trim eta_f = 6.3035, eta_a = 2.290:
+    # model notes §8 at paper Table 1 flexible trim eta_f = 6.3035, eta_a = 2.290:
     # tip 0.157 m, slope 0.738 deg (fore); tip 0.0515 m, slope 0.296 deg (aft)
     assert FORE_MODE.tip_deflection(6.3035) == pytest.approx(0.157, abs=5e-4)
     assert math.degrees(FORE_MODE.delta_tau(6.3035)) == pytest.approx(0.738, abs=5e-4)
     assert AFT_MODE.tip_deflection(2.290) == pytest.approx(0.0515, abs=5e-5)
     assert math.degrees(AFT_MODE.delta_tau(2.290)) == pytest.approx(0.296, abs=5e-4)
-    # paper Table 1: alpha_rigid - alpha_flex = 3.695 - 2.967 = 0.728 deg ~ delta_tau_f (MODEL_NOTES §1.3)
+    # paper Table 1: alpha_rigid - alpha_flex = 3.695 - 2.967 = 0.728 deg ~ delta_tau_f (model notes §1.3)
     assert math.degrees(FORE_MODE.delta_tau(6.3035)) == pytest.approx(3.695 - 2.967, abs=0.011)
     np.testing.assert_allclose(FORE_MODE.delta_tau(np.array([1.0, 2.0])), [2.04336e-3, 4.08672e-3], 1e-4)
     assert st.panel_angle_change(AFT_MODE.tip_slope_per_eta, 2.0) == 2.0 * AFT_MODE.tip_slope_per_eta
 
 
 def test_elevator_local_slope_model_notes_1_3():
-    # MODEL_NOTES §1.3: aft-beam slope at x_cs = 0.951 x tip slope
+    # model notes §1.3: aft-beam slope at x_cs = 0.951 x tip slope
     ratio = AFT_MODE.slope(V.geometry.x_cs) / AFT_MODE.tip_slope_per_eta
     assert ratio == pytest.approx(0.951, abs=5e-4)
 

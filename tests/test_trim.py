@@ -76,7 +76,7 @@ def test_trim_through_the_force_table_reproduces_the_direct_trim(rigid_op, flex_
 
 
 def test_mach_6p5_condition_trims():
-    # paper Table 1 lists Ma 6.5 / 24 km (twice, with different values; MODEL_NOTES §13.11)
+    # paper Table 1 lists Ma 6.5 / 24 km (twice, with different values; model notes §13.11)
     r = trim(DynamicModel("rigid"), 6.5, 24_000.0)
     f = trim(DynamicModel("weak"), 6.5, 24_000.0)
     assert r.converged and f.converged

@@ -36,14 +36,14 @@ def test_defaults_are_paper_appendix():
     )  # fmt: skip
     assert (m.m, m.Iy, m.mhat_f, m.mhat_a) == (14364.0, 2.2241e6, 385.57, 575.99)
     assert (s.EI, s.zeta) == (6.323e8, 0.02)
-    # MODEL_NOTES §3.2 choices
+    # model notes §3.2 choices
     # eta_c is not in the appendix: 0.82 is the documented calibration choice (vehicle.Engine.eta_c)
     assert (V.engine.f_st, V.engine.H_f, V.engine.eta_c) == (0.0292, 1.2e8, 0.82)
-    assert V.engine.cp == pytest.approx(1004.7, abs=0.05)  # MODEL_NOTES §0: gamma R/(gamma-1) = 1004.7
+    assert V.engine.cp == pytest.approx(1004.7, abs=0.05)  # model notes §0: gamma R/(gamma-1) = 1004.7
 
 
 def test_appendix_si_values_match_imperial_originals():
-    # MODEL_NOTES §0 lists the BD/Parker imperial per-foot values; the appendix SI values are their
+    # model notes §0 lists the BD/Parker imperial per-foot values; the appendix SI values are their
     # roundings (e.g. L_f = 47 ft = 14.3256 m printed 14.32), so agreement to 5e-4 relative.
     g, m = V.geometry, V.mass
     pairs = [
@@ -62,7 +62,7 @@ def test_paper_constructors_agree():
 
 
 def test_beam_lengths():
-    # MODEL_NOTES §4.1: fore = x_cg = 16.76, aft = L - x_cg = 13.72
+    # model notes §4.1: fore = x_cg = 16.76, aft = L - x_cg = 13.72
     assert V.beam_length_fore == 16.76
     assert V.beam_length_aft == pytest.approx(13.72, abs=1e-12)
 

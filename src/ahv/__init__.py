@@ -5,6 +5,8 @@ Chen, Lin, Ma, Jin & Xu (2020), *Parameter Adaptive Terminal Sliding Mode Contro
 Air-Breathing Hypersonic Vehicle*, Int. J. Aerospace Eng.
 
 SI units and radians everywhere inside; names at the edges carry their unit (``altitude_m``, ``alpha_deg``).
+Citations "model notes §x.y" in docstrings and comments refer to ``docs/model-notes.md`` of the repository
+(the physics the paper leaves to its references); "paper Eq. (n)" to the paper above.
 """
 
 from importlib.metadata import PackageNotFoundError, version

@@ -6,7 +6,7 @@ M0, and the speed of sound from the molecular-scale temperature T_M. Between 80 
 temperature is T = T_M (M/M0), with the molecular-weight ratio of US-1976 Table 8 (linear interpolation);
 pressure, density and speed of sound depend on T_M only.
 
-Choice (MODEL_NOTES §6 / open question 7): the paper's altitude is read as *geometric* altitude; this module
+Choice (model notes §6 / open question 7): the paper's altitude is read as *geometric* altitude; this module
 converts it to geopotential internally with H = r0 z / (r0 + z), r0 = 6 356 766 m (US-1976 eq. 18).
 
 The public function :func:`us1976` accepts scalars or arrays; :func:`us1976_kernel` is the numba scalar

@@ -3,7 +3,7 @@
 Vehicle data (geometry, mass, structure) live in :mod:`ahv.vehicle`, not here.
 """
 
-# Ideal gas, air (MODEL_NOTES §0; US Standard Atmosphere 1976, NOAA-S/T 76-1562, Table 2 / eq. 1b).
+# Ideal gas, air (model notes §0; US Standard Atmosphere 1976, NOAA-S/T 76-1562, Table 2 / eq. 1b).
 GAMMA = 1.4
 """Ratio of specific heats of air (calorically perfect gas)."""
 
@@ -22,6 +22,6 @@ T0_SEA_LEVEL = 288.15
 """Sea-level temperature [K] (US-1976)."""
 
 R_AIR = R_STAR / M0_AIR
-"""Specific gas constant of air [J/(kg K)] = R*/M0 = 287.0531 (US-1976; MODEL_NOTES §0 rounds to 287.05)."""
+"""Specific gas constant of air [J/(kg K)] = R*/M0 = 287.0531 (US-1976; model notes §0 rounds to 287.05)."""
 CP_AIR = GAMMA * R_AIR / (GAMMA - 1.0)
-"""Specific heat at constant pressure [J/(kg K)] = gamma R / (gamma - 1) (MODEL_NOTES §0)."""
+"""Specific heat at constant pressure [J/(kg K)] = gamma R / (gamma - 1) (model notes §0)."""

@@ -2,7 +2,7 @@
 
 Oblique shock (weak solution), maximum deflection, normal shock, Prandtl-Meyer function, its inverse and
 the Prandtl-Meyer expansion, isentropic ratios, area ratio and its inverse, Rayleigh flow and the inverse of
-its total-temperature ratio (MODEL_NOTES §2.1, §2.2, §3.1-3.3; Anderson, *Modern Compressible Flow*, 3rd ed.,
+its total-temperature ratio (model notes §2.1, §2.2, §3.1-3.3; Anderson, *Modern Compressible Flow*, 3rd ed.,
 chapters 3-5; NACA Report 1135).
 
 Each relation has a numba scalar kernel ``<name>_kernel(x..., [flags,] gamma) -> (results..., status)``
@@ -206,7 +206,7 @@ def _normal_jump(mn2, mn2m1, gamma):
     """Rankine-Hugoniot jump for upstream normal Mach^2 ``mn2`` (``mn2m1`` = mn2 - 1 computed accurately).
 
     Returns ``(Mn2^2 downstream, p2/p1, rho2/rho1, T2/T1, p02/p01)`` (Anderson eqs. 3.57, 3.59-3.61; NACA 1135
-    eqs. 93-97; MODEL_NOTES §2.1).
+    eqs. 93-97; model notes §2.1).
     """
     mn2_down, pr, rr, tr = _normal_jump_static(mn2, mn2m1, gamma)
     return mn2_down, pr, rr, tr, _total_pressure_ratio(pr, rr, gamma)
@@ -376,7 +376,7 @@ def oblique_shock_kernel(mach, theta, gamma):
 
     Notes
     -----
-    Trigonometric closed form of the weak root of the theta-beta-M cubic (MODEL_NOTES §2.1, delta = 1;
+    Trigonometric closed form of the weak root of the theta-beta-M cubic (model notes §2.1, delta = 1;
     Anderson §4.3), rearranged so that it has no cancellation at either end:
 
     * with phi = arccos(chi), the numerator M^2 - 1 + 2 lambda cos((4 pi + phi)/3) is rewritten as
@@ -572,7 +572,7 @@ def prandtl_meyer_kernel(mach, gamma):
     Notes
     -----
     nu = sqrt((g+1)/(g-1)) atan(sqrt((g-1)(M^2-1)/(g+1))) - atan(sqrt(M^2-1)) (Anderson eq. 4.44; NACA 1135
-    eq. 171; MODEL_NOTES §2.2); a Taylor series in sqrt(M^2 - 1) for M < 1.044, where the closed form cancels.
+    eq. 171; model notes §2.2); a Taylor series in sqrt(M^2 - 1) for M < 1.044, where the closed form cancels.
     """
     if not math.isfinite(mach):
         return _NAN, NONFINITE
@@ -607,7 +607,7 @@ def mach_from_prandtl_meyer_kernel(nu, gamma):
     Notes
     -----
     Halley iteration on nu(z), z = sqrt(M^2 - 1), seeded with Hall's (1975) fit for g = 1.4
-    (MODEL_NOTES §2.2); see :func:`_z_of_nu`. Typically two iterations.
+    (model notes §2.2); see :func:`_z_of_nu`. Typically two iterations.
     """
     if not math.isfinite(nu):
         return _NAN, NONFINITE
@@ -653,7 +653,7 @@ def prandtl_meyer_expansion_kernel(mach1, dtheta, gamma):
     Notes
     -----
     nu(M2) = nu(M1) + dtheta; T2/T1 = P1/P2 and p2/p1 = (P1/P2)^(g/(g-1)), P = 1 + (g-1)M^2/2 (Anderson
-    §4.14; MODEL_NOTES §2.2). dtheta = 0 returns M2 = M1 exactly.
+    §4.14; model notes §2.2). dtheta = 0 returns M2 = M1 exactly.
     """
     nu1 = _NAN  # invalid inputs are reported by the checks of the nu1 variant
     if _gamma_status(gamma) == OK and mach1 >= 1.0 and math.isfinite(mach1):
@@ -753,7 +753,7 @@ def area_ratio_kernel(mach, gamma):
 
     Notes
     -----
-    Anderson eq. 5.20; NACA 1135 eq. 80; MODEL_NOTES §3.1. For g = 1.4 the exponent is 3 (a cube, not a pow).
+    Anderson eq. 5.20; NACA 1135 eq. 80; model notes §3.1. For g = 1.4 the exponent is 3 (a cube, not a pow).
     """
     if not math.isfinite(mach):
         return _NAN, NONFINITE
@@ -884,7 +884,7 @@ def rayleigh_total_temperature_ratio_kernel(mach, gamma):
 
     Notes
     -----
-    Anderson eq. 3.89; NACA 1135 eq. 117. MODEL_NOTES §3.2 writes F(M) = (T0/T0*) / (2(g+1)).
+    Anderson eq. 3.89; NACA 1135 eq. 117. model notes §3.2 writes F(M) = (T0/T0*) / (2(g+1)).
     """
     if not math.isfinite(mach):
         return _NAN, NONFINITE
@@ -1061,7 +1061,7 @@ def oblique_shock(mach, theta, gamma: float = GAMMA) -> ObliqueShock:
 
     Notes
     -----
-    Closed-form weak root of the theta-beta-M relation (MODEL_NOTES §2.1; Anderson eq. 4.17 and §4.3; NACA
+    Closed-form weak root of the theta-beta-M relation (model notes §2.1; Anderson eq. 4.17 and §4.3; NACA
     1135 eqs. 139, 148-152), cancellation-free at theta -> 0 and theta -> theta_max; see
     :func:`oblique_shock_kernel`.
 
@@ -1218,7 +1218,7 @@ def prandtl_meyer(mach, gamma: float = GAMMA):
 
     Notes
     -----
-    Anderson eq. 4.44; NACA 1135 eq. 171; MODEL_NOTES §2.2.
+    Anderson eq. 4.44; NACA 1135 eq. 171; model notes §2.2.
 
     Examples
     --------
@@ -1261,7 +1261,7 @@ def mach_from_prandtl_meyer(nu, gamma: float = GAMMA):
 
     Notes
     -----
-    Halley iteration seeded with Hall's (1975) fit (MODEL_NOTES §2.2); see
+    Halley iteration seeded with Hall's (1975) fit (model notes §2.2); see
     :func:`mach_from_prandtl_meyer_kernel`.
 
     Examples
@@ -1329,7 +1329,7 @@ def prandtl_meyer_expansion(mach1, dtheta, gamma: float = GAMMA) -> PrandtlMeyer
 
     Notes
     -----
-    nu(M2) = nu(M1) + dtheta; isentropic p and T ratios across the fan (Anderson §4.14; MODEL_NOTES §2.2).
+    nu(M2) = nu(M1) + dtheta; isentropic p and T ratios across the fan (Anderson §4.14; model notes §2.2).
 
     Examples
     --------
@@ -1420,7 +1420,7 @@ def area_ratio(mach, gamma: float = GAMMA):
 
     Notes
     -----
-    Anderson eq. 5.20; NACA 1135 eq. 80; MODEL_NOTES §3.1.
+    Anderson eq. 5.20; NACA 1135 eq. 80; model notes §3.1.
 
     Examples
     --------
@@ -1516,7 +1516,7 @@ def rayleigh(mach, gamma: float = GAMMA) -> Rayleigh:
 
     Notes
     -----
-    Anderson eqs. 3.82-3.89; NACA 1135 eqs. 112-117; MODEL_NOTES §3.2.
+    Anderson eqs. 3.82-3.89; NACA 1135 eqs. 112-117; model notes §3.2.
 
     Examples
     --------
@@ -1563,7 +1563,7 @@ def rayleigh_total_temperature_ratio(mach, gamma: float = GAMMA):
 
     Notes
     -----
-    Anderson eq. 3.89; NACA 1135 eq. 117. MODEL_NOTES §3.2's F(M) is this ratio divided by 2(g+1).
+    Anderson eq. 3.89; NACA 1135 eq. 117. model notes §3.2's F(M) is this ratio divided by 2(g+1).
 
     Examples
     --------
@@ -1589,7 +1589,7 @@ def rayleigh_total_temperature_ratio(mach, gamma: float = GAMMA):
 def mach_from_rayleigh_total_temperature_ratio(ratio, supersonic: bool = True, gamma: float = GAMMA):
     """Mach number with Rayleigh total-temperature ratio T0/T0* = ``ratio``.
 
-    Used for the combustor exit: F(M3) = F(M2) T03/T02 (MODEL_NOTES §3.2), i.e.
+    Used for the combustor exit: F(M3) = F(M2) T03/T02 (model notes §3.2), i.e.
     T0/T0*(M3) = T0/T0*(M2) T03/T02.
 
     Parameters

@@ -2,7 +2,7 @@
 
 The defaults are the paper's appendix (Chen et al. 2020, "Appendix"), which repeats the Bolender & Doman /
 Parker et al. vehicle in SI units. The model is two-dimensional, so every extensive quantity is per metre
-of span: masses in kg/m, inertia in kg m^2/m, areas in m^2/m, stiffness in N m^2/m (MODEL_NOTES §0).
+of span: masses in kg/m, inertia in kg m^2/m, areas in m^2/m, stiffness in N m^2/m (model notes §0).
 Inside ``ahv`` all angles are radians; only files and messages use degrees.
 
 Classes
@@ -188,10 +188,10 @@ class _Part:
 
 @dataclass(frozen=True)
 class Geometry(_Part):
-    """Two-dimensional vehicle geometry (paper appendix; layout MODEL_NOTES §1.1).
+    """Two-dimensional vehicle geometry (paper appendix; layout model notes §1.1).
 
     Lengths are measured along the body axis from the nose. The elevator position (``x_cs``, ``z_cs``) is
-    relative to the CG: ``x_cs`` aft of it, ``z_cs`` below it [choice, MODEL_NOTES §1.2 / §13.3]. Angles
+    relative to the CG: ``x_cs`` aft of it, ``z_cs`` below it [choice, model notes §1.2 / §13.3]. Angles
     are in radians (the TOML file and messages use degrees).
 
     Notes
@@ -199,7 +199,7 @@ class Geometry(_Part):
     Cross-field checks (in ``__post_init__``): ``L_f + L_n < L``; ``|L_f + L_n + L_a - L| <= 0.01 L`` (the
     contour closes; the paper's SI values are 0.004 m short); ``0 < x_cg < L``; the CG lies inside the body
     contour (between the upper surface and the ramp / engine-top / aftbody line); ``0 < x_cs <= L - x_cg``
-    (the elevator load acts on the aft beam, MODEL_NOTES §4.3); ``|z_cs| < L``.
+    (the elevator load acts on the aft beam, model notes §4.3); ``|z_cs| < L``.
     """
 
     _section: ClassVar[str] = "geometry"
@@ -227,20 +227,20 @@ class Geometry(_Part):
     """CG height z-bar above the body axis [m] (paper appendix: 0)."""
     x_cs: float = _param(9.144, "x_cs_m", "m", 0.0)
     """Elevator centre, distance aft of the CG x_cs [m] (paper appendix; 30 ft; "aft" is a choice,
-    MODEL_NOTES §1.2)."""
+    model notes §1.2)."""
     z_cs: float = _param(1.0668, "z_cs_m", "m")
     """Elevator centre, distance below the CG z_cs [m] (paper appendix, no unit printed; 3.5 ft; "below"
-    is a choice, MODEL_NOTES §1.2)."""
+    is a choice, model notes §1.2)."""
     S_cs: float = _param(5.1816, "S_cs_m2_per_m", "m^2/m", 0.0)
-    """Elevator area per unit span S_cs [m^2/m] (paper appendix prints m^2; 17 ft^2/ft, MODEL_NOTES §0)."""
+    """Elevator area per unit span S_cs [m^2/m] (paper appendix prints m^2; 17 ft^2/ft, model notes §0)."""
     A_e: float = _param(1.524, "A_e_m2_per_m", "m^2/m", 0.0)
     """Engine exit area per unit span A_e [m^2/m] (paper appendix; 5 ft; conflicts with A_n A_d h_i,
-    MODEL_NOTES §3.4)."""
+    model notes §3.4)."""
     A_n: float = _param(6.35, "A_n_ratio", "", 1.0, lo_closed=True)
     """Nozzle area ratio A-bar_n = A_e/A_3 [-] (paper appendix; >= 1: the nozzle expands)."""
     A_d: float = _param(1.0, "A_d_ratio", "", 0.0, 1.0, hi_closed=True)
     """Diffuser area ratio A-bar_d = A_2/A_1 [-] (paper appendix; choice: 0 < A_d <= 1 because a
-    supersonic diffuser contracts, MODEL_NOTES §3.1)."""
+    supersonic diffuser contracts, model notes §3.1)."""
 
     def __post_init__(self) -> None:
         self._coerce_and_check_ranges()
@@ -266,7 +266,7 @@ class Geometry(_Part):
             self._fail("z_cs", self.z_cs, f"(-L, L) = ({_fmt(-L)}, {_fmt(L)}) m")
 
     def _body_z_limits(self, x: float) -> tuple[float, float]:
-        """Lower and upper body-contour heights at station x [m] (engine excluded; MODEL_NOTES §1.1)."""
+        """Lower and upper body-contour heights at station x [m] (engine excluded; model notes §1.1)."""
         z_upper = x * math.tan(self.tau1u)
         z_ramp = -self.L_f * math.tan(self.tau1l)
         x_aft = self.L_f + self.L_n
@@ -281,12 +281,12 @@ class Geometry(_Part):
 
 @dataclass(frozen=True)
 class MassProperties(_Part):
-    """Rigid-body and beam mass properties per unit span (paper appendix; MODEL_NOTES §4.1).
+    """Rigid-body and beam mass properties per unit span (paper appendix; model notes §4.1).
 
     Notes
     -----
     ``m`` is not required to equal ``mhat_f x_cg + mhat_a (L - x_cg)`` (6462 + 7903 = 14365 kg/m for the
-    paper's data, MODEL_NOTES §4.1): choice, because mass dispersions (e.g. m x 1.2, MODEL_NOTES §10.1)
+    paper's data, model notes §4.1): choice, because mass dispersions (e.g. m x 1.2, model notes §10.1)
     perturb the rigid-body mass alone.
     """
 
@@ -296,7 +296,7 @@ class MassProperties(_Part):
     """Vehicle mass per unit span m [kg/m] (paper appendix; 300 slug/ft)."""
     Iy: float = _param(2.2241e6, "Iy_kg_m2_per_m", "kg m^2/m", 0.0)
     """Pitch moment of inertia about the CG per unit span I_y [kg m^2/m] (paper appendix; 5e5 slug ft^2/ft;
-    used as given, MODEL_NOTES §4.1)."""
+    used as given, model notes §4.1)."""
     mhat_f: float = _param(385.57, "mhat_f_kg_per_m2", "kg/m^2", 0.0)
     """Fore-beam mass per unit length per unit span m-hat_f [kg/m^2] (paper appendix prints kg/m)."""
     mhat_a: float = _param(575.99, "mhat_a_kg_per_m2", "kg/m^2", 0.0)
@@ -308,10 +308,10 @@ class MassProperties(_Part):
 
 @dataclass(frozen=True)
 class Structure(_Part):
-    """Beam stiffness and modal damping (MODEL_NOTES §4).
+    """Beam stiffness and modal damping (model notes §4).
 
     The fuselage is two Euler-Bernoulli cantilevers clamped at the CG [paper]; their lengths are derived
-    from the geometry, fore = x_cg and aft = L - x_cg (MODEL_NOTES §4.1), see
+    from the geometry, fore = x_cg and aft = L - x_cg (model notes §4.1), see
     :attr:`Vehicle.beam_length_fore` / :attr:`Vehicle.beam_length_aft`. The modes are in
     :mod:`ahv.forces.structure`.
     """
@@ -321,7 +321,7 @@ class Structure(_Part):
     EI: float = _param(6.323e8, "EI_N_m2_per_m", "N m^2/m", 0.0)
     """Bending stiffness per unit span EI [N m^2/m], both beams (paper appendix prints N m^2)."""
     zeta: float = _param(0.02, "zeta_ratio", "", 0.0, 1.0, lo_closed=True)
-    """Modal damping ratio zeta [-], both modes (MODEL_NOTES §4.2 [derived]: -zeta omega matches the
+    """Modal damping ratio zeta [-], both modes (model notes §4.2 [derived]: -zeta omega matches the
     WCFDM real parts of paper Table 2)."""
 
     def __post_init__(self) -> None:
@@ -330,7 +330,7 @@ class Structure(_Part):
 
 @dataclass(frozen=True)
 class Engine(_Part):
-    """Scramjet combustion constants (all [choice], MODEL_NOTES §3.2; fuel liquid hydrogen [paper])."""
+    """Scramjet combustion constants (all [choice], model notes §3.2; fuel liquid hydrogen [paper])."""
 
     _section: ClassVar[str] = "engine"
 
@@ -339,7 +339,7 @@ class Engine(_Part):
     H_f: float = _param(1.2e8, "H_f_J_per_kg", "J/kg", 0.0)
     """Fuel heating value H_f [J/kg] (choice: H2 lower heating value)."""
     eta_c: float = _param(0.82, "eta_c_ratio", "", 0.0, 1.0, hi_closed=True)
-    """Combustion efficiency eta_c [-] (choice: not given by the paper, MODEL_NOTES §3.2 / §13.6; 0.82, a
+    """Combustion efficiency eta_c [-] (choice: not given by the paper, model notes §3.2 / §13.6; 0.82, a
     typical scramjet value, calibrated with viscous friction on so that the rigid M 8 / 26 km trim needs
     the paper's Phi: 0.266 vs 0.264, flexible 0.288 vs 0.2935, paper Table 1; docs/dynamics.md)."""
     cp: float = _param(CP_AIR, "cp_J_per_kg_K", "J/(kg K)", 0.0)
@@ -394,12 +394,12 @@ class Vehicle:
 
     @property
     def beam_length_fore(self) -> float:
-        """Fore-beam length L_f' = x_cg, CG to nose [m] (MODEL_NOTES §4.1 [derived])."""
+        """Fore-beam length L_f' = x_cg, CG to nose [m] (model notes §4.1 [derived])."""
         return self.geometry.x_cg
 
     @property
     def beam_length_aft(self) -> float:
-        """Aft-beam length L_a' = L - x_cg, CG to trailing edge [m] (MODEL_NOTES §4.1 [derived])."""
+        """Aft-beam length L_a' = L - x_cg, CG to trailing edge [m] (model notes §4.1 [derived])."""
         return self.geometry.L - self.geometry.x_cg
 
     # --- serialisation ------------------------------------------------------------------------------

@@ -13,7 +13,7 @@ The controller sees only V, alpha, q, h, theta and the actuator positions, never
 evaluation per integration step, outputs held over the step, its integrator states advanced by forward Euler
 (a 1 kHz flight-control computer, choice).
 
-Error units (MODEL_NOTES §13.8): the paper does not say whether its gains act on errors in radians or
+Error units (model notes §13.8): the paper does not say whether its gains act on errors in radians or
 degrees. ``error_scale`` multiplies the alpha and pitch-rate errors (1: radians, 180/pi: degrees); the laws
 are evaluated in the scaled unit and converted back.
 """

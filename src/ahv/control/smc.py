@@ -22,7 +22,7 @@ Gains are a validated frozen :class:`SlidingGains`; the paper's Tables 3-4 are :
 
 Units: the kernels are unit-agnostic. Because ``sig^gamma`` with ``gamma != 1`` is not scale-invariant, the
 gains only mean something together with the unit of the error they act on; whether the paper's Tables 3-4
-assume radians or degrees is an open question (MODEL_NOTES §13.8) that the AHV loop module settles, not this
+assume radians or degrees is an open question (model notes §13.8) that the AHV loop module settles, not this
 one.
 """
 
@@ -464,7 +464,7 @@ class SlidingGains:
     -----
     The paper states ``l1, l2 > 0`` and ``mu > 0``; ``l2 = 0`` (a zero initial adaptive gain) and
     ``lam = mu = 0`` (the law without that adaptation) are admitted here. Units follow the channel's error
-    (see the module docstring and MODEL_NOTES §13.8).
+    (see the module docstring and model notes §13.8).
     """
 
     k1: float
@@ -520,7 +520,7 @@ class SlidingGains:
 
 
 L2_HAT0_ALPHA = 0.0
-"""Initial adaptive gain ``l2_hat_alpha(0)`` of the alpha loop -- an open choice (MODEL_NOTES §13.10).
+"""Initial adaptive gain ``l2_hat_alpha(0)`` of the alpha loop -- an open choice (model notes §13.10).
 
 Paper Table 3 gives ``mu_alpha`` but no ``l_alpha2``: it is adapted by Eq. (40) and its initial value is not
 stated. 0 is chosen: the loop starts with the pure exponential reaching term ``l1 sigma`` and the power term

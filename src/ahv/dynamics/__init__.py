@@ -48,7 +48,7 @@ class DynamicModel:
     force_model : ahv.forces.model.ForceModel, optional
         Vehicle and force options (default: the paper vehicle, default options).
     options : DynamicsOptions, optional
-        EOM reading choices (MODEL_NOTES §5).
+        EOM reading choices (model notes §5).
     table : ahv.table.ForceTable, optional
         Use this 7-D table as the force source instead of the direct kernel.
     perturbation : (k_T, k_D, k_M)

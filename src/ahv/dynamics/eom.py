@@ -10,7 +10,7 @@ compose it statically and numba's cache is reused (ARCHITECTURE.md §3). Forces 
 directly (``forces_kernel``) or through the 7-D table (``table_lookup_kernel``), selected by
 ``dp[DP.FORCE_SOURCE]``; perturbation factors on T, D, M_y (paper Eq. 59) are part of the parameters.
 
-Reading notes settled here (MODEL_NOTES §5), each an explicit option of :class:`DynamicsOptions`:
+Reading notes settled here (model notes §5), each an explicit option of :class:`DynamicsOptions`:
 
 * the alpha equation uses ``+ g cos(gamma)/V`` (standard; the paper prints ``+ g sin(gamma)/V``, which
   cannot trim level flight) — ``alpha_gravity="cos"`` (default) or ``"paper"``;
@@ -143,7 +143,7 @@ def design_forces_at(x, delta_e, phi, fp, dp, tab_start, tab_step, tab_n, tab_da
 
 @numba.njit(cache=True)
 def _solve_strong(m, iy_eta, lam, lf, la, pf, pa, r0, r1, r2, r3, r4):
-    """(U', W', q', eta_f'', eta_a'') from the 5x5 system of Eq. (2) (MODEL_NOTES §5.3), in closed form.
+    """(U', W', q', eta_f'', eta_a'') from the 5x5 system of Eq. (2) (model notes §5.3), in closed form.
 
     Rows: m U' + lam q' = r0;  m W' + lf ef'' + la ea'' = r1;  lam U' + I q' - pf ef'' - pa ea'' = r2;
     lf W' - pf q' + ef'' = r3;  la W' - pa q' + ea'' = r4  (I = Iy + eta_f^2 + eta_a^2). The modal rows give
@@ -191,7 +191,7 @@ def rhs_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out, c
     Notes
     -----
     Rigid, paper Eq. (33) with the g cos(gamma)/V correction; weak, Eq. (1); strong, Eq. (2)-(4) solved as
-    the 5x5 linear system of MODEL_NOTES §5.3 for (U-dot, W-dot, q-dot, eta_f-ddot, eta_a-ddot)
+    the 5x5 linear system of model notes §5.3 for (U-dot, W-dot, q-dot, eta_f-ddot, eta_a-ddot)
     (:func:`_solve_strong`). No allocation.
     """
     for i in range(N_STATES):
@@ -270,7 +270,7 @@ def rhs_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out, c
 
 @dataclass(frozen=True)
 class DynamicsOptions:
-    """Reading choices of the paper's EOM (MODEL_NOTES §5), each measurable on paper Table 2.
+    """Reading choices of the paper's EOM (model notes §5), each measurable on paper Table 2.
 
     Attributes
     ----------
@@ -280,11 +280,11 @@ class DynamicsOptions:
         ``"once"`` (default): gravity only in F_x, F_z of Eq. (2); ``"printed"``: also on the left side.
     psi_a_sign : int
         -1 (default) or +1 (as printed): the sign of psi_a relative to psi_f in Eq. (2). As printed, the
-        mass matrix is indefinite and the SCFDM diverges structurally (MODEL_NOTES §5.3; docs/dynamics.md).
+        mass matrix is indefinite and the SCFDM diverges structurally (model notes §5.3; docs/dynamics.md).
     v_centripetal : bool
         Add V^2 sin(gamma)/(R_e + h) to V-dot of the rigid and weak models (Eq. 33 omits it; Eq. 2 has it).
     earth_radius : float
-        R_e in the centripetal terms [m]; default the US-1976 r0 = 6 356 766 m (MODEL_NOTES §0 choice).
+        R_e in the centripetal terms [m]; default the US-1976 r0 = 6 356 766 m (model notes §0 choice).
     gravity : float
         g [m/s^2]; default the standard 9.80665.
     """

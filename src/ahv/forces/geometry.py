@@ -1,7 +1,7 @@
 """Derived vehicle geometry: key points, panel angles, lengths and normals, and the kernel parameter array.
 
-Axes (MODEL_NOTES §1.1): origin at the nose, x along the body axis **pointing aft**, z **up**; metres and
-radians. The contour is (MODEL_NOTES §1.1-§1.2):
+Axes (model notes §1.1): origin at the nose, x along the body axis **pointing aft**, z **up**; metres and
+radians. The contour is (model notes §1.1-§1.2):
 
 * upper surface: nose -> trailing edge, at +tau1u;
 * lower forebody (ramp): nose -> ramp end (= inlet top) at x = L_f, at -tau1l;
@@ -9,7 +9,7 @@ radians. The contour is (MODEL_NOTES §1.1-§1.2):
 * aftbody (external nozzle): engine-exit top (x = L_f + L_n) -> trailing edge.
 
 Choice: the aftbody panel joins the engine-exit top and the trailing edge, so the external contour closes
-exactly (the basis of gauge-pressure integration, MODEL_NOTES §2.4). Its angle ``tau_aft`` therefore uses
+exactly (the basis of gauge-pressure integration, model notes §2.4). Its angle ``tau_aft`` therefore uses
 the horizontal extent L - L_f - L_n = 10.064 m, not L_a = 10.06 m: tau_aft - tau1u = 14.3957 deg, against
 14.4022 deg from the L_a closure (:func:`closure_check`) and the paper's 14.41 deg. The paper's SI lengths
 are roundings of 47 + 20 + 33 = 100 ft; with the feet values all three agree to 0.002 deg.
@@ -48,7 +48,7 @@ class ClosureCheck(NamedTuple):
     """Result of :func:`closure_check` (radians)."""
 
     tau2_derived: float
-    """tau2 from tan(tau1u + tau2) = (L_f tan tau1l + L tan tau1u) / L_a [rad] (MODEL_NOTES §1.1)."""
+    """tau2 from tan(tau1u + tau2) = (L_f tan tau1l + L tan tau1u) / L_a [rad] (model notes §1.1)."""
     difference: float
     """tau2_derived - tau2_stated [rad]."""
     tau2_stated: float
@@ -58,7 +58,7 @@ class ClosureCheck(NamedTuple):
 
 
 def tau2_closure(vehicle: Vehicle) -> float:
-    """tau2 [rad] from tan(tau1u + tau2) = (L_f tan tau1l + L tan tau1u) / L_a (MODEL_NOTES §1.1)."""
+    """tau2 [rad] from tan(tau1u + tau2) = (L_f tan tau1l + L tan tau1u) / L_a (model notes §1.1)."""
     g = vehicle.geometry
     return math.atan((g.L_f * math.tan(g.tau1l) + g.L * math.tan(g.tau1u)) / g.L_a) - g.tau1u
 
@@ -89,7 +89,7 @@ class VehicleGeometry:
     """Key points, panel angles, lengths and outward normals of the undeformed vehicle.
 
     Points are ``(x, z)`` tuples [m] in nose-origin, x-aft, z-up axes; angles [rad]; normals are outward
-    (into the fluid) unit vectors ``(n_x, n_z)`` (MODEL_NOTES §2.4). The forces on a panel with gauge
+    (into the fluid) unit vectors ``(n_x, n_z)`` (model notes §2.4). The forces on a panel with gauge
     pressure p_g are F = -p_g * length * n.
     """
 
@@ -108,11 +108,11 @@ class VehicleGeometry:
     cg: Point
     """Centre of gravity (x_cg, z_cg); both beams are clamped here."""
     elevator: Point
-    """Elevator centre (x_cg + x_cs, z_cg - z_cs) [choice: aft of and below the CG, MODEL_NOTES §1.2]."""
+    """Elevator centre (x_cg + x_cs, z_cg - z_cs) [choice: aft of and below the CG, model notes §1.2]."""
     upper_at_cg: Point
     """Upper surface at the CG station (x_cg, x_cg tan tau1u), where it splits between the beams."""
     z_engine_centreline: float
-    """Engine centreline height -L_f tan tau1l - h_i / 2 [m] (2.089 m below the CG, MODEL_NOTES §1.2)."""
+    """Engine centreline height -L_f tan tau1l - h_i / 2 [m] (2.089 m below the CG, model notes §1.2)."""
 
     tau1u: float
     """Upper-surface angle [rad]."""
@@ -124,9 +124,9 @@ class VehicleGeometry:
     """tau2 from the L_a closure [rad] (14.4022 deg; :func:`closure_check`)."""
     lip_angle: float
     """Cowl-lip angle below the body axis seen from the nose, atan((L_f tan tau1l + h_i)/L_f) [rad]
-    (10.378 deg, MODEL_NOTES §2.3)."""
+    (10.378 deg, model notes §2.3)."""
     r_lip: float
-    """Nose-to-cowl-lip distance sqrt(L_f^2 + (L_f tan tau1l + h_i)^2) [m] (MODEL_NOTES §2.3)."""
+    """Nose-to-cowl-lip distance sqrt(L_f^2 + (L_f tan tau1l + h_i)^2) [m] (model notes §2.3)."""
 
     upper_length: float
     """Upper-surface panel length L / cos tau1u [m] (30.522)."""
@@ -135,7 +135,7 @@ class VehicleGeometry:
     nacelle_length: float
     """Nacelle-bottom (cowl) panel length L_n [m] (6.096)."""
     aftbody_length: float
-    """Aftbody panel length, engine-exit top to trailing edge [m] (10.5464; MODEL_NOTES prints 10.545)."""
+    """Aftbody panel length, engine-exit top to trailing edge [m] (10.5464; the model notes print 10.545)."""
 
     n_upper: Point
     """Outward normal of the upper surface (-sin tau1u, cos tau1u)."""
@@ -147,9 +147,9 @@ class VehicleGeometry:
     """Outward normal of the aftbody (sin tau_aft, -cos tau_aft)."""
 
     beam_length_fore: float
-    """Fore-beam length x_cg [m] (MODEL_NOTES §4.1)."""
+    """Fore-beam length x_cg [m] (model notes §4.1)."""
     beam_length_aft: float
-    """Aft-beam length L - x_cg [m] (MODEL_NOTES §4.1)."""
+    """Aft-beam length L - x_cg [m] (model notes §4.1)."""
     x_cs: float
     """Elevator distance aft of the CG = its aft-beam coordinate [m]."""
     z_cs: float
@@ -281,7 +281,7 @@ class G(IntEnum):
 
 
 def vehicle_geometry(vehicle: Vehicle) -> VehicleGeometry:
-    """Key points, panels and normals of ``vehicle`` (MODEL_NOTES §1.2, §2.3, §2.4).
+    """Key points, panels and normals of ``vehicle`` (model notes §1.2, §2.3, §2.4).
 
     Examples
     --------

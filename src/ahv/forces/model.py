@@ -2,7 +2,7 @@
 
 Outputs: lift L, drag D, pitching moment M_y, thrust T and the generalised forces N_f, N_a.
 
-One compiled kernel, :func:`forces_kernel`, evaluates MODEL_NOTES §7 steps 1-10 on a flat parameter vector
+One compiled kernel, :func:`forces_kernel`, evaluates model notes §7 steps 1-10 on a flat parameter vector
 built once by :func:`pack_parameters` from a :class:`~ahv.vehicle.Vehicle` and :class:`ForceOptions`.
 The Python wrapper :func:`evaluate_forces` validates inputs, raises named errors and returns a
 :class:`Forces` record with optional diagnostics. There is no second NumPy copy of the physics: the kernel
@@ -11,7 +11,7 @@ the controller's four rigid design-model evaluations (paper Eq. 43) in one pass.
 allocate nothing and compile without numba's runtime (``_nrt=False``: no reference counting of the
 parameter arrays they pass each other; the reason is in :mod:`ahv.sim.closed_loop`).
 
-Axes and signs (MODEL_NOTES §1.1, §2.4): nose origin, x aft, z up; relative wind (cos alpha, sin alpha).
+Axes and signs (model notes §1.1, §2.4): nose origin, x aft, z up; relative wind (cos alpha, sin alpha).
 Outputs follow the paper's EOM (Eq. 1, 2, 33): T along the body axis (forward +); L, D in wind axes from
 every non-axial-thrust force, including the engine's z force (inlet turning, §3.5); M_y about the CG,
 nose-up +; N_f, N_a generalised forces of the two cantilever modes (§4.3), pressure loads only.
@@ -127,7 +127,7 @@ def forces_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, p, diag):
 
 @numba.njit(cache=True, _nrt=False)
 def _piston_pressure(p_i, rho_i, a_i, v_n, gamma):
-    """Local piston theory p = p_i [1 + (g-1)/2 v_n/a_i]^(2g/(g-1)) (MODEL_NOTES §2.7); vacuum floor."""
+    """Local piston theory p = p_i [1 + (g-1)/2 v_n/a_i]^(2g/(g-1)) (model notes §2.7); vacuum floor."""
     if p_i <= 0.0:
         return 0.0
     base = 1.0 + 0.5 * (gamma - 1.0) * v_n / a_i
@@ -491,7 +491,7 @@ def _add_elevator(acc, loads, p):
 
 @numba.njit(cache=True, _nrt=False)
 def _piston_loads(acc, q, eta_f_dot, eta_a_dot, p_inf, panels, p1, t1, p_e, t_e, de_eff, faces, p):
-    """Section 8: local piston theory on the panels and the elevator from the rates (MODEL_NOTES §2.7)."""
+    """Section 8: local piston theory on the panels and the elevator from the rates (model notes §2.7)."""
     fx, fz, my, n_f, n_a, shear = acc
     gam = p[P.GAMMA]
     r_gas = p[P.R_GAS]
@@ -589,7 +589,7 @@ def forces_rates_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, q, eta_f_dot, e
 
     Notes
     -----
-    The sum of the sections of MODEL_NOTES §7: 1-4 (free stream, upper surface, lower forebody, capture,
+    The sum of the sections of model notes §7: 1-4 (free stream, upper surface, lower forebody, capture,
     nacelle: :func:`_fore_sections`), 5 engine, 6 aftbody, 7 elevator, 8 optional piston theory, 9 wind
     axes. :func:`design_forces_kernel` composes the same sections for the controller's design model.
     """
@@ -714,7 +714,7 @@ def design_forces_kernel(h, v, alpha, delta_e, phi, q, p, out):
     -----
     Row k equals ``forces_rates_kernel(h, v, alpha, 0, 0, delta_e_k, phi_k, q, 0, 0, p, ...)[:4]``, to the
     last bit. The additivity it relies on is exact, not a linearisation: the model is a sum of sections
-    (MODEL_NOTES §7) whose flow states are computed independently from the free stream or region 1.
+    (model notes §7) whose flow states are computed independently from the free stream or region 1.
     Sections 1-4 (free stream, upper surface, lower forebody and bow shock, inlet capture, nacelle) depend
     on neither delta_e nor Phi; the engine and aftbody (sections 5-6) depend on Phi and the region-1 state
     only; the elevator (section 7) is a flat plate in the free stream that depends on delta_e only. L and D
@@ -775,7 +775,7 @@ def design_forces_kernel(h, v, alpha, delta_e, phi, q, p, out):
 
 @dataclass(frozen=True)
 class ForceOptions:
-    """Modelling options of the force model (the open choices of MODEL_NOTES §13).
+    """Modelling options of the force model (the open choices of model notes §13).
 
     Attributes
     ----------
@@ -790,7 +790,7 @@ class ForceOptions:
         the paper's Phi (Table 1) and fig3's velocity settles in ~52 s (paper: 40-50 s); inviscid, Phi is
         33 % low and the velocity settles in 23 s (docs/dynamics.md, calibration).
     wall_temperature : float
-        Wall temperature for the Eckert reference temperature [K] (choice: 1000 K, MODEL_NOTES §2.6).
+        Wall temperature for the Eckert reference temperature [K] (choice: 1000 K, model notes §2.6).
     elevator_local_slope : bool
         Elevator incidence uses the aft-beam slope at x_cs (True) or the tip slope (False) (§1.3).
     piston_theory : bool
@@ -838,7 +838,7 @@ def pack_parameters(vehicle: Vehicle | None = None, options: ForceOptions | None
     if not l_f < x_cg < x_exit:
         raise ConfigError(
             f"Geometry: the CG (x_cg={x_cg:g} m) must lie over the engine, between L_f={l_f:g} m and "
-            f"L_f + L_n={x_exit:g} m, for the panel-to-beam assignment of MODEL_NOTES §4.3"
+            f"L_f + L_n={x_exit:g} m, for the panel-to-beam assignment of model notes §4.3"
         )
     p = np.zeros(N_PARAMS)
     p[P.X_CG], p[P.Z_CG] = x_cg, g.cg[1]
@@ -952,7 +952,7 @@ class ForceModel:
     vehicle : Vehicle, optional
         Defaults to the paper's appendix vehicle.
     options : ForceOptions, optional
-        Modelling choices (MODEL_NOTES §13); defaults documented on :class:`ForceOptions`.
+        Modelling choices (model notes §13); defaults documented on :class:`ForceOptions`.
     """
 
     def __init__(self, vehicle: Vehicle | None = None, options: ForceOptions | None = None) -> None:

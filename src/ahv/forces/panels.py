@@ -1,8 +1,8 @@
 """Per-panel flow and load relations: the state behind a turn, friction, the aftbody pressure decay.
 
-Axes: nose origin, x aft, z up (MODEL_NOTES §1.1). A straight panel has an aft-going tangent at angle phi
+Axes: nose origin, x aft, z up (model notes §1.1). A straight panel has an aft-going tangent at angle phi
 to the body x axis (z up positive). A flow arriving at angle psi is turned by the panel into a compression
-of angle ``psi - phi`` on a lower surface and ``phi - psi`` on an upper surface (MODEL_NOTES §2.3).
+of angle ``psi - phi`` on a lower surface and ``phi - psi`` on an upper surface (model notes §2.3).
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ def turn_kernel(mach, p, t, theta, gamma):
 
     Notes
     -----
-    Oblique shock: MODEL_NOTES §2.1; Prandtl–Meyer: §2.2 (Anderson, Modern Compressible Flow, ch. 4).
+    Oblique shock: model notes §2.1; Prandtl–Meyer: §2.2 (Anderson, Modern Compressible Flow, ch. 4).
     """
     if theta > 0.0:
         _, pr, _, tr, m2, st = oblique_shock_static_kernel(mach, theta, gamma)
@@ -86,7 +86,7 @@ def aftbody_pressure_integrals(p_exit, p_inf, length, model):
         Aftbody panel length l_a [m].
     model : int
         0: Chavez & Schmidt (1994) p(s) = p_e / (1 + (s/l_a)(r - 1)), r = p_e/p_inf;
-        1: linear decay p(s) = p_e + (p_inf - p_e) s / l_a (MODEL_NOTES §2.5).
+        1: linear decay p(s) = p_e + (p_inf - p_e) s / l_a (model notes §2.5).
 
     Returns
     -------
@@ -120,7 +120,7 @@ def eckert_shear_kernel(mach, p, t, s0, s1, t_wall, gamma, r_gas):
 
     Eckert reference temperature T*/T_e = 1 + 0.032 M_e^2 + 0.58 (T_w/T_e - 1), rho* = p_e/(R T*),
     Sutherland mu*, local c_f* = 0.0592 Re*_x^-0.2, integrated in closed form:
-    F = 0.5 rho* u_e^2 * 0.074 (rho* u_e/mu*)^-0.2 (s1^0.8 - s0^0.8) (MODEL_NOTES §2.6).
+    F = 0.5 rho* u_e^2 * 0.074 (rho* u_e/mu*)^-0.2 (s1^0.8 - s0^0.8) (model notes §2.6).
 
     Returns
     -------
@@ -142,7 +142,7 @@ def eckert_shear_scale_kernel(mach, p, t, t_wall, gamma, r_gas):
 
     F / (s1^0.8 - s0^0.8) = 0.5 rho* u_e^2 * 0.074 (rho* u_e/mu*)^-0.2 [N/m per m^0.8] depends on the edge
     state only, so the force kernel takes the length factors from the parameter vector and evaluates this
-    once for panels that share a state (MODEL_NOTES §2.6). 0 for vacuum.
+    once for panels that share a state (model notes §2.6). 0 for vacuum.
     """
     if p <= 0.0 or t <= 0.0 or not math.isfinite(mach):
         return 0.0

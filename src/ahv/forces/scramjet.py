@@ -1,8 +1,8 @@
 """1-D scramjet: isentropic diffuser, constant-area Rayleigh combustor burning hydrogen, isentropic nozzle.
 
-Stations (MODEL_NOTES §3): 1 inlet (region 1 behind the bow shock) -> 2 combustor entry -> 3 combustor exit
+Stations (model notes §3): 1 inlet (region 1 behind the bow shock) -> 2 combustor entry -> 3 combustor exit
 -> e nozzle exit. Calorically perfect air (gamma, R, c_p constant); the fuel mass is added to the exit
-momentum but its enthalpy term f c_p T02 (~24 K) is neglected (MODEL_NOTES §3.2).
+momentum but its enthalpy term f c_p T02 (~24 K) is neglected (model notes §3.2).
 
 Thermal choking: the supersonic Rayleigh branch exists only while T0/T0* at station 3 stays <= 1. Beyond
 that the engine would unstart; the kernel returns ``CHOKED`` (never slips to the subsonic branch) and
@@ -40,7 +40,7 @@ def heat_release_kernel(phi, f_st, heating_value, eta_c, cp):
     Returns
     -------
     f, delta_t0 : float
-        f = Phi f_st and Delta T0 = eta_c f H_f / (c_p (1 + f)) [K] (MODEL_NOTES §3.2).
+        f = Phi f_st and Delta T0 = eta_c f H_f / (c_p (1 + f)) [K] (model notes §3.2).
     """
     f = phi * f_st
     return f, eta_c * f * heating_value / (cp * (1.0 + f))
@@ -51,7 +51,7 @@ def choking_phi_kernel(rayleigh_ratio2, t02, f_st, heating_value, eta_c, cp):
     """Equivalence ratio at which the combustor exit reaches Mach 1 (thermal choking).
 
     From T0/T0*(M2) T03/T02 = 1: Delta T0_max = T02 (1/(T0/T0*(M2)) - 1), and inverting Delta T0(Phi)
-    (MODEL_NOTES §3.2) gives Phi_max = Delta T0_max c_p / (f_st (eta_c H_f - Delta T0_max c_p)).
+    (model notes §3.2) gives Phi_max = Delta T0_max c_p / (f_st (eta_c H_f - Delta T0_max c_p)).
 
     Parameters
     ----------
@@ -77,7 +77,7 @@ def isentropic_area_change_kernel(mach_in, p_in, t0, area_ratio, gamma):
     """Supersonic isentropic flow through a duct of exit/entry area ratio ``area_ratio``.
 
     A/A*(M_out) = (area ratio) A/A*(M_in), supersonic root; p_out from the isentropic relation; T from the
-    conserved total temperature ``t0`` (MODEL_NOTES §3.1 diffuser, §3.3 nozzle).
+    conserved total temperature ``t0`` (model notes §3.1 diffuser, §3.3 nozzle).
 
     Returns
     -------

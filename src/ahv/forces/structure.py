@@ -1,15 +1,15 @@
-"""Fuselage flexibility: two Euler-Bernoulli cantilevers clamped at the CG, one mode each (MODEL_NOTES §4).
+"""Fuselage flexibility: two Euler-Bernoulli cantilevers clamped at the CG, one mode each (model notes §4).
 
 The paper models the slender fuselage as two cantilever beams fixed at the centre of mass [paper, Sec. 2];
 the fore beam runs from the CG to the nose (length L_f' = x_cg), the aft beam from the CG to the trailing
-edge (L_a' = L - x_cg) [derived, MODEL_NOTES §4.1]. Each keeps its first cantilever mode.
+edge (L_a' = L - x_cg) [derived, model notes §4.1]. Each keeps its first cantilever mode.
 
 Beam coordinate ``x`` [m]: distance from the CG along the beam, positive towards the free end (forward on
 the fore beam, aft on the aft beam); ``xi = x / L'``. Deflection w(x, t) = phi(x) eta(t), positive **up**
 on both beams.
 
 Mode (textbook Euler-Bernoulli cantilever, e.g. Blevins, *Formulas for Natural Frequency and Mode Shape*,
-Table 8-1; MODEL_NOTES §4.2):
+Table 8-1; model notes §4.2):
 
     1 + cos(beta) cosh(beta) = 0                   -> beta = beta_1 L' = 1.8751041 (solved with brentq)
     sigma = (sinh beta - sin beta) / (cosh beta + cos beta) = 0.7340955
@@ -21,7 +21,7 @@ Table 8-1; MODEL_NOTES §4.2):
 Units (per unit span): mhat [kg/m^2], phi [m^0.5 kg^-0.5], eta [kg^0.5 m^0.5], phi' [kg^-0.5 m^-0.5]
 (rad per unit eta), lambda [kg^0.5 m^-0.5], psi [kg^0.5 m^0.5].
 
-Panel angles (MODEL_NOTES §1.3, [choice; evidence derived]): each panel rotates by the **beam slope at the
+Panel angles (model notes §1.3, [choice; evidence derived]): each panel rotates by the **beam slope at the
 free end**,
 
     delta_tau_f = phi_f'(L_f') eta_f   (nose up +),     delta_tau_a = phi_a'(L_a') eta_a   (tail up +).
@@ -30,7 +30,7 @@ Evidence: paper Table 1 gives alpha_rigid - alpha_flex = 3.695 - 2.967 = 0.728 d
 tip slope at the paper's eta_f = 6.3035 is 0.738 deg, so the bow-shock turning angle alpha + tau1l +
 delta_tau_f is the same in both trims; the chord angle w_tip / L_f' would give 0.536 deg.
 
-Generalised forces (MODEL_NOTES §4.3): N = int f_z phi dx + sum P_k phi(x_k). For a load that is uniform
+Generalised forces (model notes §4.3): N = int f_z phi dx + sum P_k phi(x_k). For a load that is uniform
 (or linear, a + b x) on a segment, :func:`segment_integrals` gives int phi dx and int x phi dx in closed
 form (antiderivatives of cosh, cos, sinh, sin).
 
@@ -170,7 +170,7 @@ def segment_integrals(x0, x1, length, mhat):
     """Closed-form int_{x0}^{x1} phi dx and int_{x0}^{x1} x phi dx over a beam segment.
 
     A load f_z(x) = a + b x [N/m per span, upward] on [x0, x1] contributes a I0 + b I1 to the generalised
-    force N (MODEL_NOTES §4.3); a uniform pressure load is b = 0.
+    force N (model notes §4.3); a uniform pressure load is b = 0.
 
     Parameters
     ----------
@@ -197,7 +197,7 @@ def segment_integrals(x0, x1, length, mhat):
 
 @numba.njit(cache=True)
 def panel_angle_change(tip_slope, eta):
-    """Panel rotation delta_tau = phi'(L') eta [rad] (beam slope at the free end; MODEL_NOTES §1.3)."""
+    """Panel rotation delta_tau = phi'(L') eta [rad] (beam slope at the free end; model notes §1.3)."""
     return tip_slope * eta
 
 
@@ -240,7 +240,7 @@ AFT = 1
 
 @dataclass(frozen=True)
 class BeamMode:
-    """First cantilever mode of one beam (mass-normalised; MODEL_NOTES §4.2).
+    """First cantilever mode of one beam (mass-normalised; model notes §4.2).
 
     Build with :meth:`from_beam` or :func:`beam_modes`. Methods take beam coordinates x [m] (from the CG
     towards the free end), scalars or arrays, and raise :class:`~ahv.errors.EnvelopeError` outside
@@ -264,11 +264,11 @@ class BeamMode:
     tip_deflection_per_eta: float
     """phi(L') = 2 scale [m per unit eta]."""
     tip_slope_per_eta: float
-    """phi'(L') [rad per unit eta]; the panel rotation per unit eta (MODEL_NOTES §1.3)."""
+    """phi'(L') [rad per unit eta]; the panel rotation per unit eta (model notes §1.3)."""
     lam: float
     """lambda = mhat int_0^L' phi dx [kg^0.5 m^-0.5] (paper Eq. (2))."""
     psi: float
-    """psi = mhat int_0^L' x phi dx [kg^0.5 m^0.5] (paper Eq. (2); magnitude, sign convention MODEL_NOTES
+    """psi = mhat int_0^L' x phi dx [kg^0.5 m^0.5] (paper Eq. (2); magnitude, sign convention model notes
     §5.3)."""
 
     @classmethod
@@ -337,7 +337,7 @@ class BeamMode:
         return load * self.segment_integrals(x0, x1)[0]
 
     def delta_tau(self, eta):
-        """Panel rotation phi'(L') eta [rad] (fore: nose up +, aft: tail up +; MODEL_NOTES §1.3)."""
+        """Panel rotation phi'(L') eta [rad] (fore: nose up +, aft: tail up +; model notes §1.3)."""
         out = self.tip_slope_per_eta * np.asarray(eta, dtype=np.float64)
         return float(out) if out.ndim == 0 else out
 
@@ -363,7 +363,7 @@ class BeamMode:
 
 
 def beam_modes(vehicle: Vehicle) -> tuple[BeamMode, BeamMode]:
-    """The fore and aft beam modes of ``vehicle`` (MODEL_NOTES §4).
+    """The fore and aft beam modes of ``vehicle`` (model notes §4).
 
     Fore beam: length x_cg, mhat_f; aft beam: length L - x_cg, mhat_a; both EI and zeta from
     ``vehicle.structure``.

@@ -1,7 +1,7 @@
 """The modelling choices the paper leaves open and how ``ahv`` settles each (for the report).
 
 A summary of ``docs/force-model.md``, ``docs/dynamics.md`` and the scenario / controller documentation
-(:mod:`ahv.sim.scenario`), with the open questions of MODEL_NOTES §13. The "ahv" column is read from the
+(:mod:`ahv.sim.scenario`), with the open questions of model notes §13. The "ahv" column is read from the
 objects actually used (vehicle, :class:`~ahv.forces.model.ForceOptions`,
 :class:`~ahv.dynamics.eom.DynamicsOptions`, the built-in scenarios), so it always states the settings of
 the run it reports.
@@ -52,7 +52,7 @@ def modelling_choices(force_model: Any, dynamics_options: Any, scenarios: dict[s
     ctrl = fig3.controller if fig3 is not None else None
     rows = [
         (
-            "Engine bookkeeping (MODEL_NOTES §13.1)",
+            "Engine bookkeeping (docs/model-notes.md §13.1)",
             "thrust from a table (Ref. 31), bookkeeping not stated",
             f"station-1 control volume; inlet-turning force {_on(fo.inlet_turning)}",
             "consistent with integrating the forebody pressure separately, never free-stream-referenced "

@@ -172,8 +172,8 @@ def _table1(s: Mapping) -> str:
     out.append(
         "<p>Steady level flight, forces from the first-principles kernel; "
         f"{_e(t1.get('note', ''))}. Tolerances: alpha ±0.2 deg, delta_e ±0.5 deg, Phi ±0.01, eta ±10 %. "
-        "The paper lists <i>Ma 6.5, H 24 km</i> twice with different values (MODEL_NOTES §13.11); ours is "
-        "shown beside both rows, neither is judged.</p>"
+        "The paper lists <i>Ma 6.5, H 24 km</i> twice with different values (docs/model-notes.md "
+        "§13.11); ours is shown beside both rows, neither is judged.</p>"
     )
     out.append(_judged_table("table1", t1["rows"], ("condition", "model", "quantity")))
     body = []

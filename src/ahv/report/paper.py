@@ -19,7 +19,7 @@ __all__ = [
 ]
 
 DUPLICATED_ROW_MARK = "not judged: duplicated row"
-"""Mark of Table 1's two "Ma 6.5, H 24 km" rows (MODEL_NOTES §13.11: not used as targets)."""
+"""Mark of Table 1's two "Ma 6.5, H 24 km" rows (model notes §13.11: not used as targets)."""
 
 PAPER_TABLE_1: tuple[dict, ...] = (
     {

@@ -253,13 +253,13 @@ class Controller(_Model):
     alpha_learning_gain : float, default 0
         Learning gain lambda [-] of the uncertainty estimate when ``alpha_law="uncertainty_estimation"``.
     error_units : {"rad", "deg"}
-        Unit of the tracking errors the gains act on (MODEL_NOTES §13.8: ``sig^gamma`` is not
+        Unit of the tracking errors the gains act on (model notes §13.8: ``sig^gamma`` is not
         scale-invariant, so the same gains mean different controllers in radians and degrees).
     omega_q_s : float, default 0.05
         The constant ``omega_q`` [s] of the pitch-rate command filter ``q_cmd' = (q_c - q_cmd) / omega_q``
-        (paper Eq. (55)); as written it acts as a time constant (MODEL_NOTES §13.9).
+        (paper Eq. (55)); as written it acts as a time constant (model notes §13.9).
     l2_hat_alpha0 : float, default 0
-        Initial adaptive reaching gain ``l2_hat_alpha(0)`` (Eq. (39)-(40); MODEL_NOTES §13.10).
+        Initial adaptive reaching gain ``l2_hat_alpha(0)`` (Eq. (39)-(40); model notes §13.10).
     d_hat_q0 : float, default 0
         Initial pitch-loop uncertainty estimate ``d_hat_q(0)`` (Eq. (53)-(54)), in the controller's error
         units per second squared.
