@@ -13,9 +13,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from functools import cache
 
-import numba
 import numpy as np
 
+from ahv._jit import kernel as compile_kernel
 from ahv.errors import raise_for_status
 
 
@@ -40,7 +40,7 @@ def array_loop(kernel: Callable, n_in: int, n_out: int, n_params: int) -> Callab
     )
     namespace: dict = {"kernel": kernel}
     exec(src, namespace)  # noqa: S102 - generated from integers only
-    return numba.njit(namespace["loop"])
+    return compile_kernel(namespace["loop"], cache=False)  # generated source: numba cannot cache it
 
 
 def apply(

@@ -18,10 +18,10 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-import numba
 import numpy as np
 
 from ahv import _vectorize
+from ahv._jit import kernel
 from ahv.constants import G0, GAMMA, M0_AIR, P0_SEA_LEVEL, R_EARTH_US76, R_STAR, T0_SEA_LEVEL
 from ahv.errors import ABOVE_RANGE, BELOW_RANGE, NONFINITE, OK
 
@@ -83,7 +83,7 @@ class AtmosphereState(NamedTuple):
     geopotential_altitude: float | np.ndarray
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline=True)
 def _molecular_temperature(altitude_m):
     """(H, layer index, H - H_b, T_M) at a geometric altitude inside the model range (US-1976 eq. 18, 23)."""
     h = R_EARTH_US76 * altitude_m / (R_EARTH_US76 + altitude_m)  # geopotential, US-1976 eq. 18
@@ -94,7 +94,7 @@ def _molecular_temperature(altitude_m):
     return h, i, dh, _T_BASE[i] + _LAPSE[i] * dh
 
 
-@numba.njit(cache=True)
+@kernel
 def speed_of_sound_kernel(altitude_m):
     """US-1976 speed of sound a = sqrt(gamma R T_M) [m/s] at a geometric altitude; NaN outside the range.
 
@@ -106,7 +106,7 @@ def speed_of_sound_kernel(altitude_m):
     return math.sqrt(GAMMA * _R_AIR * _molecular_temperature(altitude_m)[3])
 
 
-@numba.njit(cache=True)
+@kernel
 def us1976_kernel(altitude_m):
     """US-1976 state at one geometric altitude (compiled scalar kernel; never raises).
 

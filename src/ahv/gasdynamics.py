@@ -24,10 +24,10 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-import numba
 import numpy as np
 
 from ahv import _vectorize
+from ahv._jit import kernel
 from ahv.constants import GAMMA
 from ahv.errors import (
     ABOVE_RANGE,
@@ -181,7 +181,7 @@ class Rayleigh(NamedTuple):
 
 
 # --- shared compiled helpers --------------------------------------------------------------------------------
-@numba.njit(cache=True)
+@kernel
 def _gamma_status(gamma):
     """Status of the ratio of specific heats: it must be finite and > 1 (calorically perfect gas)."""
     if not math.isfinite(gamma):
@@ -191,7 +191,7 @@ def _gamma_status(gamma):
     return OK
 
 
-@numba.njit(cache=True)
+@kernel
 def _normal_jump_static(mn2, mn2m1, gamma):
     """:func:`_normal_jump` without p02/p01: ``(Mn2^2 downstream, p2/p1, rho2/rho1, T2/T1)``."""
     gm1 = gamma - 1.0
@@ -201,7 +201,7 @@ def _normal_jump_static(mn2, mn2m1, gamma):
     return mn2_down, pr, rr, pr / rr
 
 
-@numba.njit(cache=True)
+@kernel
 def _normal_jump(mn2, mn2m1, gamma):
     """Rankine-Hugoniot jump for upstream normal Mach^2 ``mn2`` (``mn2m1`` = mn2 - 1 computed accurately).
 
@@ -212,14 +212,14 @@ def _normal_jump(mn2, mn2m1, gamma):
     return mn2_down, pr, rr, tr, _total_pressure_ratio(pr, rr, gamma)
 
 
-@numba.njit(cache=True)
+@kernel
 def _total_pressure_ratio(pr, rr, gamma):
     """p02/p01 across a shock from p2/p1 and rho2/rho1 (Anderson eq. 3.63)."""
     # p02/p01 = (rho2/rho1)^(g/(g-1)) (p1/p2)^(1/(g-1)) = rr (rr/pr)^(1/(g-1)): one pow instead of two.
     return rr * (rr / pr) ** (1.0 / (gamma - 1.0))
 
 
-@numba.njit(cache=True)
+@kernel
 def _nu_of_z(z, k):
     """Prandtl-Meyer function of z = sqrt(M^2 - 1), with k = sqrt((g-1)/(g+1)) (Anderson eq. 4.44).
 
@@ -242,7 +242,7 @@ def _nu_of_z(z, k):
     return math.atan(k * z) / k - math.atan(z)
 
 
-@numba.njit(cache=True)
+@kernel
 def _z_of_nu(nu, gamma, k, nu_max):
     """Invert the Prandtl-Meyer function for z = sqrt(M^2 - 1), 0 < nu < nu_max. Returns ``(z, status)``.
 
@@ -300,13 +300,13 @@ def _z_of_nu(nu, gamma, k, nu_max):
     return z, NOT_CONVERGED
 
 
-@numba.njit(cache=True)
+@kernel
 def _nu_max(gamma):
     """Maximum Prandtl-Meyer angle nu_max = (pi/2)(sqrt((g+1)/(g-1)) - 1) [rad] (M -> infinity)."""
     return 0.5 * math.pi * (math.sqrt((gamma + 1.0) / (gamma - 1.0)) - 1.0)
 
 
-@numba.njit(cache=True)
+@kernel
 def _isentropic_power(x, gamma):
     """x^(g/(g-1)) (isentropic p ratio from a T ratio) as x * x^(1/(g-1)); x^3 sqrt(x) for g = 1.4, no pow."""
     if gamma == 1.4:
@@ -314,7 +314,7 @@ def _isentropic_power(x, gamma):
     return x * x ** (1.0 / (gamma - 1.0))
 
 
-@numba.njit(cache=True)
+@kernel
 def _supersonic_mach_from_area_ratio_14(ratio):
     """Supersonic M with A/A* = ``ratio`` >= e^0.5 for gamma = 1.4 (M >= 1.97). Returns ``(mach, status)``.
 
@@ -352,7 +352,7 @@ def _supersonic_mach_from_area_ratio_14(ratio):
 
 
 # --- kernels ------------------------------------------------------------------------------------------------
-@numba.njit(cache=True)
+@kernel
 def oblique_shock_kernel(mach, theta, gamma):
     """Weak oblique shock for upstream Mach ``mach`` and flow deflection ``theta`` (compiled; never raises).
 
@@ -401,7 +401,7 @@ def oblique_shock_kernel(mach, theta, gamma):
     return beta, pr, rr, tr, mach2, _total_pressure_ratio(pr, rr, gamma), OK
 
 
-@numba.njit(cache=True)
+@kernel
 def oblique_shock_static_kernel(mach, theta, gamma):
     """Weak oblique shock without the total-pressure ratio: what a panel turn needs (compiled; never raises).
 
@@ -462,7 +462,7 @@ def oblique_shock_static_kernel(mach, theta, gamma):
     return tb, pr, rr, tr, mach2, OK
 
 
-@numba.njit(cache=True)
+@kernel
 def max_deflection_kernel(mach, gamma):
     """Maximum flow deflection theta_max(M) of an attached oblique shock (compiled; never raises).
 
@@ -514,7 +514,7 @@ def max_deflection_kernel(mach, gamma):
     return math.atan(tt), OK
 
 
-@numba.njit(cache=True)
+@kernel
 def normal_shock_kernel(mach, gamma):
     """Normal shock for upstream Mach ``mach`` (compiled; never raises).
 
@@ -551,7 +551,7 @@ def normal_shock_kernel(mach, gamma):
     return math.sqrt(mn2_down), pr, rr, tr, p0r, OK
 
 
-@numba.njit(cache=True)
+@kernel
 def prandtl_meyer_kernel(mach, gamma):
     """Prandtl-Meyer function nu(M) (compiled; never raises).
 
@@ -585,7 +585,7 @@ def prandtl_meyer_kernel(mach, gamma):
     return _nu_of_z(math.sqrt((mach - 1.0) * (mach + 1.0)), k), OK
 
 
-@numba.njit(cache=True)
+@kernel
 def mach_from_prandtl_meyer_kernel(nu, gamma):
     """Mach number with Prandtl-Meyer angle ``nu`` (compiled; never raises).
 
@@ -628,7 +628,7 @@ def mach_from_prandtl_meyer_kernel(nu, gamma):
     return math.sqrt(1.0 + z * z), OK
 
 
-@numba.njit(cache=True)
+@kernel
 def prandtl_meyer_expansion_kernel(mach1, dtheta, gamma):
     """Isentropic expansion of a supersonic stream by the turning angle ``dtheta`` (compiled; never raises).
 
@@ -661,7 +661,7 @@ def prandtl_meyer_expansion_kernel(mach1, dtheta, gamma):
     return prandtl_meyer_expansion_from_nu_kernel(mach1, nu1, dtheta, gamma)
 
 
-@numba.njit(cache=True)
+@kernel
 def prandtl_meyer_expansion_from_nu_kernel(mach1, nu1, dtheta, gamma):
     """:func:`prandtl_meyer_expansion_kernel` with the upstream angle nu1 = nu(mach1) [rad] given.
 
@@ -682,7 +682,7 @@ def prandtl_meyer_expansion_from_nu_kernel(mach1, nu1, dtheta, gamma):
     return _expand_from_nu(mach1, nu1, dtheta, gamma, math.sqrt((gamma - 1.0) / (gamma + 1.0)))
 
 
-@numba.njit(cache=True)
+@kernel
 def _expand_from_nu(mach1, nu1, dtheta, gamma, k):
     """Core of the Prandtl-Meyer expansion from a valid state: nu2 = nu1 + dtheta, then M2, p2/p1, T2/T1."""
     nan = _NAN
@@ -698,7 +698,7 @@ def _expand_from_nu(mach1, nu1, dtheta, gamma, k):
     return math.sqrt(1.0 + z * z), _isentropic_power(tr, gamma), tr, OK
 
 
-@numba.njit(cache=True)
+@kernel
 def isentropic_kernel(mach, gamma):
     """Static-to-total ratios T/T0, p/p0, rho/rho0 of isentropic flow (compiled; never raises).
 
@@ -733,7 +733,7 @@ def isentropic_kernel(mach, gamma):
     return tr, tr * rr, rr, OK  # p/p0 = (T/T0)(rho/rho0): one pow
 
 
-@numba.njit(cache=True)
+@kernel
 def area_ratio_kernel(mach, gamma):
     """Isentropic area ratio A/A* (compiled; never raises).
 
@@ -773,7 +773,7 @@ def area_ratio_kernel(mach, gamma):
     return ratio, OK
 
 
-@numba.njit(cache=True)
+@kernel
 def _log_area_ratio(mach, gamma):
     """ln(A/A*) with log1p near M = 1, where it is 2(M-1)^2/(g+1) + O((M-1)^3)."""
     gm1 = gamma - 1.0
@@ -782,7 +782,7 @@ def _log_area_ratio(mach, gamma):
     return 0.5 * (gamma + 1.0) / gm1 * math.log1p(gm1 * dm * (mach + 1.0) / (gamma + 1.0)) - lm
 
 
-@numba.njit(cache=True)
+@kernel
 def mach_from_area_ratio_kernel(ratio, supersonic, gamma):
     """Mach number with isentropic area ratio ``ratio`` = A/A* (compiled; never raises).
 
@@ -864,7 +864,7 @@ def mach_from_area_ratio_kernel(ratio, supersonic, gamma):
     return m, NOT_CONVERGED
 
 
-@numba.njit(cache=True)
+@kernel
 def rayleigh_total_temperature_ratio_kernel(mach, gamma):
     """Rayleigh-flow total-temperature ratio T0/T0* (compiled; never raises).
 
@@ -901,7 +901,7 @@ def rayleigh_total_temperature_ratio_kernel(mach, gamma):
     return ratio, OK
 
 
-@numba.njit(cache=True)
+@kernel
 def rayleigh_kernel(mach, gamma):
     """Rayleigh-flow ratios to the sonic state (compiled; never raises).
 
@@ -945,7 +945,7 @@ def rayleigh_kernel(mach, gamma):
     return tr * w, tr, pr, 1.0 / (x * pr), pr * w * w ** (1.0 / gm1), OK
 
 
-@numba.njit(cache=True)
+@kernel
 def mach_from_rayleigh_total_temperature_ratio_kernel(ratio, supersonic, gamma):
     """Mach number with Rayleigh total-temperature ratio ``ratio`` = T0/T0* (compiled; never raises).
 

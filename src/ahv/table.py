@@ -101,6 +101,7 @@ import numba
 import numpy as np
 
 from ahv import __version__
+from ahv._jit import kernel
 from ahv.atmosphere import Z_MAX_M, Z_MIN_M, speed_of_sound_kernel
 from ahv.errors import (
     ABOVE_RANGE,
@@ -381,7 +382,7 @@ def _resolve_grid(grid: str | TableGrid) -> TableGrid:
 
 
 # --- compiled kernels ---------------------------------------------------------------------------------
-@numba.njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def _build_chunk(first, count, start, step, n, p, out, status):
     """Evaluate :func:`forces_kernel` at flat nodes ``first .. first + count - 1`` (C order) in parallel."""
     no_diag = np.empty(0)
@@ -422,7 +423,7 @@ def _build_chunk(first, count, start, step, n, p, out, status):
         status[flat] = st
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline=True)
 def _node_strides(n):
     """C-order strides in nodes of the first six axes (the last axis has stride 1)."""
     k5 = n[6]
@@ -433,7 +434,7 @@ def _node_strides(n):
     return k1 * n[1], k1, k2, k3, k4, k5
 
 
-@numba.njit(cache=True)
+@kernel(allocates=True)
 def _rigid_slice_data(start, step, n, data, n_out):
     """Node data of :meth:`ForceTable.rigid_slice`: the multilinear value at eta = 0 at every (h, M, a, de,
     phi) node.
@@ -475,7 +476,7 @@ def _rigid_slice_data(start, step, n, data, n_out):
     return out
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline=True)
 def _locate(x, start, step, n, policy):
     """Cell index i (0 <= i <= n - 2), fraction t in [0, 1] and status of coordinate x on a uniform axis.
 
@@ -501,7 +502,7 @@ def _locate(x, start, step, n, policy):
     return i, s - i, OK
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline=True)
 def _locate_state(h, v, alpha, eta_f, eta_a, start, step, n, policy):
     """Cells and fractions of the first five axes at (h, V, alpha, eta_f, eta_a), and a status.
 
@@ -526,10 +527,9 @@ def _locate_state(h, v, alpha, eta_f, eta_a, start, step, n, policy):
     return i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, st
 
 
-# The lookup kernels from here on (this one, the corner sums, the design lookup) allocate nothing and compile
-# without numba's runtime (``_nrt=False``: no reference counting per call; the reason is in
-# ahv.sim.closed_loop), like every per-step kernel of a simulation.
-@numba.njit(cache=True, fastmath={"contract"}, _nrt=False)
+# The lookup kernels from here on allocate nothing, like every per-step kernel of a simulation; the
+# interpolation sums may contract FMAs (ahv._jit).
+@kernel(contract=True)
 def table_lookup_kernel(
     h, v, alpha, eta_f, eta_a, delta_e, phi, start, step, n, data, policy=POLICY_ERROR, cache=None
 ):  # fmt: skip
@@ -605,7 +605,7 @@ def new_corner_cache() -> np.ndarray:
     return np.full(CORNER_CACHE_SIZE, -1.0)
 
 
-@numba.njit(cache=True, fastmath={"contract", "reassoc"}, _nrt=False)
+@kernel(contract=True, reassoc=True)
 def _cached_corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data, cache):
     """:func:`_corner_sum` through a cache of the cell's corners (same value to rounding).
 
@@ -647,7 +647,7 @@ def _cached_corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n
     return r0, r1, r2, r3, r4, r5, OK
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, policy, out):
     """Lift, drag, moment and thrust at eta_f = eta_a = 0 for four inputs, sharing one locate.
 
@@ -709,7 +709,7 @@ def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, policy
     return OK
 
 
-@numba.njit(cache=True, fastmath={"contract"}, _nrt=False)
+@kernel(contract=True)
 def _design_corner_sum(i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, de_i, de_t, de0_i, de0_t, ph_i, ph_t, ph0_i,
                        ph0_t, n, data, out):  # fmt: skip
     """Add the multilinear (L, D, M, T) of the four :func:`design_lookup_kernel` rows into ``out``.
@@ -749,7 +749,7 @@ def _design_corner_sum(i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, de_i, de_t, de0_i
                 out[k, 3] += wc * data[r, 3]
 
 
-@numba.njit(cache=True, fastmath={"contract"}, _nrt=False)
+@kernel(contract=True)
 def _corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data):
     """Multilinear value of the six outputs in cell (i0 .. i6) at fractions (t0 .. t6), and a status.
 
@@ -840,7 +840,7 @@ def _corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data)
     return lift, drag, moment, thrust, n_f, n_a, OK
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def _corner_sum_careful(base, s0, s1, s2, s3, s4, s5, t0, t1, t2, t3, t4, t5, t6, data):
     """Corner loop that skips zero weights and returns ``CHOKED`` on a NaN corner of non-zero weight.
 

@@ -23,8 +23,7 @@ from __future__ import annotations
 import math
 from enum import IntEnum
 
-import numba
-
+from ahv._jit import kernel
 from ahv.control.smc import surface_rate, tsmc_control
 from ahv.dynamics.eom import DP, S, design_forces_at
 from ahv.errors import NONFINITE, OK
@@ -60,7 +59,7 @@ CONTROLLER_DIAG = ("q_c", "sigma_V", "sigma_alpha", "sigma_q", "F_V", "G_V", "F_
 """Diagnostics written by :func:`controller_kernel`, in order."""
 
 
-@numba.njit(cache=True)
+@kernel
 def _guard(value, floor):
     """The value, pushed away from zero to at least ``floor`` (for the Eq. 43 secant slopes)."""
     if abs(value) >= floor:
@@ -68,7 +67,7 @@ def _guard(value, floor):
     return floor if value >= 0.0 else -floor
 
 
-@numba.njit(cache=True, _nrt=False)  # no reference counting (ahv.sim.closed_loop): it allocates nothing
+@kernel
 def controller_kernel(
     x, xa, c, v_c, v_c_dot, a_c, a_c_dot, first, cp, fp, dpd, ts, tst, tn, td, cdot, cmd, diag, work
 ):  # fmt: skip

@@ -1,9 +1,9 @@
 """Sliding-mode building blocks: sig^gamma, the nonsingular fast terminal surface, reaching and adaptive laws.
 
-Every function here is a scalar ``@numba.njit(cache=True)`` kernel of paper Section 3 (Chen et al. 2020,
-Eq. (7)-(23)); the three AHV loops of Section 4 (Eq. (34)-(56)) are scalar, so the loops call these kernels
-once per channel. Kernels never raise: an input outside a formula's domain gives ``NaN`` (documented per
-function) and the caller checks.
+Every function here is a scalar compiled kernel (:func:`ahv._jit.kernel`) of paper Section 3 (Chen et al.
+2020, Eq. (7)-(23)); the three AHV loops of Section 4 (Eq. (34)-(56)) are scalar, so the loops call these
+kernels once per channel. Kernels never raise: an input outside a formula's domain gives ``NaN``
+(documented per function) and the caller checks.
 
 The law, for a scalar channel ``x' = f(x) + g(x) u + d`` tracking ``x_c`` (paper Eq. (6)):
 
@@ -33,9 +33,9 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
-import numba
 import numpy as np
 
+from ahv._jit import kernel
 from ahv.errors import ConfigError
 
 __all__ = [
@@ -63,7 +63,7 @@ G_MIN_ABS = 1e-12
 
 
 # --- kernels -----------------------------------------------------------------------------------------------
-@numba.njit(cache=True)
+@kernel
 def sig(x: float, gamma: float) -> float:
     """Signed power ``sig^gamma(x) = |x|^gamma sgn(x)`` (paper Eq. (8)).
 
@@ -101,7 +101,7 @@ def sig(x: float, gamma: float) -> float:
     return math.copysign(abs(x) ** gamma, x)
 
 
-@numba.njit(cache=True)
+@kernel
 def surface_rate(e: float, k1: float, gamma1: float, k2: float, gamma2: float) -> float:
     """Integrand of the nonsingular fast terminal sliding surface, ``k1 sig^gamma1(e) + k2 sig^gamma2(e)``.
 
@@ -130,7 +130,7 @@ def surface_rate(e: float, k1: float, gamma1: float, k2: float, gamma2: float) -
     return k1 * sig(e, gamma1) + k2 * sig(e, gamma2)
 
 
-@numba.njit(cache=True)
+@kernel
 def surface(e: float, integral: float) -> float:
     """Sliding variable ``sigma = e + integral`` (paper Eq. (7)).
 
@@ -150,7 +150,7 @@ def surface(e: float, integral: float) -> float:
     return e + integral
 
 
-@numba.njit(cache=True)
+@kernel
 def reaching_law(sigma: float, l1: float, l2: float, eta: float) -> float:
     """Desired surface dynamics ``sigma' = -l1 sigma - l2 sig^eta(sigma)`` (paper Eq. (16)).
 
@@ -178,7 +178,7 @@ def reaching_law(sigma: float, l1: float, l2: float, eta: float) -> float:
     return -l1 * sigma - l2 * sig(sigma, eta)
 
 
-@numba.njit(cache=True)
+@kernel
 def reaching_time(sigma0: float, l1: float, l2: float, eta: float) -> float:
     """Time for the reaching law (Eq. (16)) to bring ``sigma`` from ``sigma0`` exactly to 0 (Eq. (17)).
 
@@ -228,7 +228,7 @@ def reaching_time(sigma0: float, l1: float, l2: float, eta: float) -> float:
     return math.log1p(l1 / l2 * y0) / (l1 * (1.0 - eta))
 
 
-@numba.njit(cache=True)
+@kernel
 def sliding_time_bound(e0: float, k2: float, gamma2: float) -> float:
     """Upper bound on the time for the sliding-mode error dynamics (Eq. (10)) to bring ``e`` to 0.
 
@@ -266,7 +266,7 @@ def sliding_time_bound(e0: float, k2: float, gamma2: float) -> float:
     return s ** (1.0 - gamma2) / ((1.0 - gamma2) * k2)
 
 
-@numba.njit(cache=True)
+@kernel
 def uncertainty_estimate_rate(sigma: float, lam: float) -> float:
     """Adaptive law of the uncertainty estimate, ``d_hat' = lambda sigma`` (paper Eq. (20), (54)).
 
@@ -285,7 +285,7 @@ def uncertainty_estimate_rate(sigma: float, lam: float) -> float:
     return lam * sigma
 
 
-@numba.njit(cache=True)
+@kernel
 def gain_adaptation_rate(sigma: float, mu: float) -> float:
     """Adaptive law of the reaching gain, ``l2_hat' = mu |sigma|`` (paper Eq. (23), (40)).
 
@@ -310,7 +310,7 @@ def gain_adaptation_rate(sigma: float, mu: float) -> float:
     return mu * abs(sigma)
 
 
-@numba.njit(cache=True)
+@kernel
 def tsmc_control(
     f: float,
     g: float,
@@ -370,7 +370,7 @@ def tsmc_control(
     return -bracket / g
 
 
-@numba.njit(cache=True)
+@kernel
 def ptsmc_control(
     f: float,
     g: float,

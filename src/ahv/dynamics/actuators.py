@@ -14,9 +14,9 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-import numba
 import numpy as np
 
+from ahv._jit import kernel
 from ahv.errors import ConfigError
 from ahv.units import DEG
 
@@ -61,7 +61,7 @@ class ActuatorParams:
         )  # fmt: skip
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline=True)
 def _second_order(pos, rate, cmd, omega, zeta, lo, hi, rate_max):
     """(d pos/dt, d rate/dt) of one rate- and position-limited second-order actuator."""
     c = min(max(cmd, lo), hi)
@@ -74,7 +74,7 @@ def _second_order(pos, rate, cmd, omega, zeta, lo, hi, rate_max):
     return r, acc
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline=True)
 def actuator_rhs_kernel(xa, cmd, ap, out, offset=0):
     """Derivatives of the actuator states ``xa`` = (delta_e, delta_e_dot, Phi, Phi_dot) for commands
     ``cmd`` = (delta_ec, Phi_c); ``ap`` from :meth:`ActuatorParams.to_array`. With ``offset``, the four

@@ -30,9 +30,9 @@ import math
 from dataclasses import asdict, dataclass
 from enum import IntEnum
 
-import numba
 import numpy as np
 
+from ahv._jit import kernel
 from ahv.constants import G0, R_EARTH_US76
 from ahv.errors import NONFINITE, OK, ConfigError
 from ahv.forces.model import design_forces_kernel, forces_rates_kernel
@@ -87,7 +87,7 @@ DP = IntEnum(
 N_DP = len(DP)
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline=True)
 def forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, diag, cache=None):
     """(L, D, M_y, T, N_f, N_a, status) at state ``x`` and input ``u``, scaled by the Eq. (59) factors.
 
@@ -112,7 +112,7 @@ def forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, diag, cache=No
     return k * lift, k * drag, k * mom, k * thrust, k * n_f, k * n_a, st
 
 
-@numba.njit(cache=True, _nrt=False)  # no reference counting (ahv.sim.closed_loop): it allocates nothing
+@kernel
 def design_forces_at(x, delta_e, phi, fp, dp, tab_start, tab_step, tab_n, tab_data, out):
     """Rigid design-model forces at eta = 0 for the four inputs of the paper's Eq. (43).
 
@@ -141,7 +141,7 @@ def design_forces_at(x, delta_e, phi, fp, dp, tab_start, tab_step, tab_n, tab_da
     return OK
 
 
-@numba.njit(cache=True)
+@kernel
 def _solve_strong(m, iy_eta, lam, lf, la, pf, pa, r0, r1, r2, r3, r4):
     """(U', W', q', eta_f'', eta_a'') from the 5x5 system of Eq. (2) (model notes §5.3), in closed form.
 
@@ -164,7 +164,7 @@ def _solve_strong(m, iy_eta, lam, lf, la, pf, pa, r0, r1, r2, r3, r4):
     return udot, wdot, qdot, r3 - lf * wdot + pf * qdot, r4 - la * wdot + pa * qdot
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline=True)
 def rhs_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out, cache=None):
     """State derivative of the rigid (0), weak (1) or strong (2) model; writes ``out``, returns a status.
 

@@ -25,9 +25,9 @@ from dataclasses import dataclass
 from enum import IntEnum
 from typing import NamedTuple
 
-import numba
 import numpy as np
 
+from ahv._jit import kernel
 from ahv.vehicle import Vehicle
 
 __all__ = [
@@ -338,7 +338,7 @@ def geometry_array(vehicle: Vehicle) -> np.ndarray:
     return vehicle_geometry(vehicle).to_array()
 
 
-@numba.njit(cache=True)
+@kernel
 def beam_segments(x0, x1, x_cg, length):
     """Split the body station range [x0, x1] (nose axes, x aft) between the two beams.
 

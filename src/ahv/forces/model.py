@@ -4,12 +4,11 @@ Outputs: lift L, drag D, pitching moment M_y, thrust T and the generalised force
 
 One compiled kernel, :func:`forces_kernel`, evaluates model notes §7 steps 1-10 on a flat parameter vector
 built once by :func:`pack_parameters` from a :class:`~ahv.vehicle.Vehicle` and :class:`ForceOptions`.
-The Python wrapper :func:`evaluate_forces` validates inputs, raises named errors and returns a
+The Python wrapper :meth:`ForceModel.evaluate` validates inputs, raises named errors and returns a
 :class:`Forces` record with optional diagnostics. There is no second NumPy copy of the physics: the kernel
 is composed of compiled section functions, and :func:`design_forces_kernel` composes the same sections into
 the controller's four rigid design-model evaluations (paper Eq. 43) in one pass. The compiled functions
-allocate nothing and compile without numba's runtime (``_nrt=False``: no reference counting of the
-parameter arrays they pass each other; the reason is in :mod:`ahv.sim.closed_loop`).
+allocate nothing (numba settings: :mod:`ahv._jit`).
 
 Axes and signs (model notes §1.1, §2.4): nose origin, x aft, z up; relative wind (cos alpha, sin alpha).
 Outputs follow the paper's EOM (Eq. 1, 2, 33): T along the body axis (forward +); L, D in wind axes from
@@ -23,9 +22,9 @@ import math
 from dataclasses import asdict, dataclass
 from enum import IntEnum
 
-import numba
 import numpy as np
 
+from ahv._jit import kernel
 from ahv.atmosphere import us1976_kernel
 from ahv.constants import GAMMA, R_AIR
 from ahv.errors import (
@@ -105,7 +104,7 @@ OUTPUT_NAMES = ("lift", "drag", "moment", "thrust", "N_f", "N_a")
 """Names of the six force-model outputs, in kernel order."""
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def _panel_force(pg, length, phi_t, lower):
     """Force (F_x, F_z) of a uniform gauge pressure on a straight panel, F = -p_g l n (§2.4)."""
     if lower:  # outward normal (sin phi, -cos phi)
@@ -113,19 +112,19 @@ def _panel_force(pg, length, phi_t, lower):
     return pg * length * math.sin(phi_t), -pg * length * math.cos(phi_t)
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def _moment(x, z, fx, fz, x_cg, z_cg):
     """Nose-up moment about the CG of force (fx, fz) at (x, z): (z - z_cg) F_x - (x - x_cg) F_z (§2.4)."""
     return (z - z_cg) * fx - (x - x_cg) * fz
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def forces_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, p, diag):
     """Quasi-steady forces at one state: :func:`forces_rates_kernel` with q = eta-dots = 0."""
     return forces_rates_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, 0.0, 0.0, 0.0, p, diag)
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def _piston_pressure(p_i, rho_i, a_i, v_n, gamma):
     """Local piston theory p = p_i [1 + (g-1)/2 v_n/a_i]^(2g/(g-1)) (model notes §2.7); vacuum floor."""
     if p_i <= 0.0:
@@ -143,7 +142,7 @@ def _piston_pressure(p_i, rho_i, a_i, v_n, gamma):
 _ACC0 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def _input_status(h, v, alpha, eta_f, eta_a, delta_e, phi):
     """``NONFINITE`` for a NaN/inf input, ``BELOW_RANGE`` for Phi < 0 or V <= 0, else ``OK``."""
     if not (
@@ -156,7 +155,7 @@ def _input_status(h, v, alpha, eta_f, eta_a, delta_e, phi):
     return OK
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def _add_shear(acc, s, ph, x, z, p):
     """acc plus a friction force s [N/m] along the panel tangent at angle ph, acting at (x, z)."""
     fx, fz, my, n_f, n_a, shear = acc
@@ -164,7 +163,7 @@ def _add_shear(acc, s, ph, x, z, p):
     return fx + gx, fz + gz, my + _moment(x, z, gx, gz, p[P.X_CG], p[P.Z_CG]), n_f, n_a, shear + s
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def _add_shear_pair(acc, same, fore, aft, eck_f, eck_a, place_f, place_a, p):
     """Eckert friction (§2.6) of a fore/aft panel pair: flow states ``(M, p, T)``, packed length factors
     ``eck_*`` and places ``(phi, x, z)``; one friction evaluation when both panels see the same flow."""
@@ -175,7 +174,7 @@ def _add_shear_pair(acc, same, fore, aft, eck_f, eck_a, place_f, place_a, p):
     return _add_shear(acc, c_a * eck_a, place_a[0], place_a[1], place_a[2], p)
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def _upper_surface(mach, nu_inf, p_inf, t_inf, alpha, dtf, dta, p, acc):
     """Section 3a: upper surface, fore (nose -> CG) and aft (CG -> TE) panels, free-stream turns (§2.3).
 
@@ -220,7 +219,7 @@ def _upper_surface(mach, nu_inf, p_inf, t_inf, alpha, dtf, dta, p, acc):
     return acc, p_uf, t_uf, p_ua, t_ua, OK
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def _lower_forebody(mach, p_inf, t_inf, alpha, dtf, p, acc):
     """Section 3b: lower forebody (ramp); bow shock -> region 1, flow parallel to the deflected ramp.
 
@@ -256,7 +255,7 @@ def _lower_forebody(mach, p_inf, t_inf, alpha, dtf, p, acc):
     return acc, theta_bow, beta, mach1, p1, t1, OK
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def _capture(v, rho_inf, alpha, dtf, beta, mach1, p1, t1, p):
     """Section 4: inlet capture; a bow shock outside the cowl lip spills (§2.3).
 
@@ -274,7 +273,7 @@ def _capture(v, rho_inf, alpha, dtf, beta, mach1, p1, t1, p):
     return spill, v1, mdot
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def _nacelle(mach, nu_inf, p_inf, t_inf, alpha, dtf, dta, spill, mach1, p1, t1, p, acc):
     """Section 4: nacelle bottom (cowl outer surface), fore part to the CG and aft part to the exit.
 
@@ -325,7 +324,7 @@ def _nacelle(mach, nu_inf, p_inf, t_inf, alpha, dtf, dta, spill, mach1, p1, t1, 
     return acc, p_nf, t_nf, p_na, t_na, OK
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def _fore_sections(h, v, alpha, eta_f, eta_a, p):
     """Sections 1-4, which depend on neither delta_e nor Phi: free stream, upper surface, lower forebody,
     inlet capture and nacelle.
@@ -370,7 +369,7 @@ def _fore_sections(h, v, alpha, eta_f, eta_a, p):
     return acc, free, inlet, (p_uf, t_uf, p_ua, t_ua, p_nf, t_nf, p_na, t_na), st
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def _engine(mach1, p1, t1, v1, mdot, p_inf, phi, dtf, p, acc):
     """Section 5: the scramjet and its loads on the station-1 control volume (§3.5).
 
@@ -413,7 +412,7 @@ def _engine(mach1, p1, t1, v1, mdot, p_inf, phi, dtf, p, acc):
     return (fx, fz, my, n_f, n_a, shear), thrust, engine_fz, engine_moment, stations, OK
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def _aftbody(p_e, p_inf, dta, p, acc):
     """Section 6: aftbody (external nozzle), exit pressure decaying to p_inf (§2.5)."""
     fx, fz, my, n_f, n_a, shear = acc
@@ -433,7 +432,7 @@ def _aftbody(p_e, p_inf, dta, p, acc):
     return fx, fz, my, n_f, n_a, shear
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def _elevator_loads(mach, nu_inf, p_inf, t_inf, alpha, delta_e, eta_a, p):
     """Section 7: elevator, a flat plate in the free stream, trailing edge down + (§2.3, §2.4).
 
@@ -468,7 +467,7 @@ def _elevator_loads(mach, nu_inf, p_inf, t_inf, alpha, delta_e, eta_a, p):
     return (gx, gz, gxv, gzv, s), de_eff, f_el, faces, OK
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def _add_elevator(acc, loads, p):
     """acc plus the elevator loads of :func:`_elevator_loads` (pressure, then friction when viscous)."""
     fx, fz, my, n_f, n_a, shear = acc
@@ -489,7 +488,7 @@ def _add_elevator(acc, loads, p):
     return fx, fz, my, n_f, n_a, shear
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def _piston_loads(acc, q, eta_f_dot, eta_a_dot, p_inf, panels, p1, t1, p_e, t_e, de_eff, faces, p):
     """Section 8: local piston theory on the panels and the elevator from the rates (model notes §2.7)."""
     fx, fz, my, n_f, n_a, shear = acc
@@ -547,7 +546,7 @@ def _piston_loads(acc, q, eta_f_dot, eta_a_dot, p_inf, panels, p1, t1, p_e, t_e,
     return fx, fz, my, n_f, n_a, shear
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def _wind_axes(acc, ca, sa):
     """Section 9: (lift, drag) from (F_x, F_z); D along (cos a, sin a), L along (-sin a, cos a)."""
     fx = acc[0]
@@ -555,7 +554,7 @@ def _wind_axes(acc, ca, sa):
     return -fx * sa + fz * ca, fx * ca + fz * sa
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def forces_rates_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, q, eta_f_dot, eta_a_dot, p, diag):
     """Forces, moment and generalised forces at one state (compiled; never raises).
 
@@ -654,7 +653,7 @@ DESIGN_OUTPUTS = ("lift", "drag", "moment", "thrust")
 """Columns of :func:`design_forces_kernel`'s output."""
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def _design_row(out, k, st_in, st_engine, acc_engine, thrust, st_elev, loads, ca, sa, p):
     """Row ``k`` of the design-model output from an engine branch and an elevator branch; its status."""
     st = st_in
@@ -674,7 +673,7 @@ def _design_row(out, k, st_in, st_engine, acc_engine, thrust, st_elev, loads, ca
     return OK
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel
 def design_forces_kernel(h, v, alpha, delta_e, phi, q, p, out):
     """Rigid design-model forces at (delta_e, Phi), (0, Phi), (delta_e, 0), (0, 0) (compiled; never raises).
 

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from ahv._jit import kernel
 from ahv.errors import ABOVE_RANGE, OK
 from ahv.gasdynamics import (
     oblique_shock_static_kernel,
@@ -20,7 +20,7 @@ from ahv.gasdynamics import (
 )
 
 
-@numba.njit(cache=True)
+@kernel
 def turn_kernel(mach, p, t, theta, gamma):
     """State behind a compression (theta > 0, weak oblique shock) or expansion (theta < 0, Prandtl–Meyer).
 
@@ -55,7 +55,7 @@ def turn_kernel(mach, p, t, theta, gamma):
     return m2, p * pr, t * tr, st
 
 
-@numba.njit(cache=True)
+@kernel
 def turn_from_nu_kernel(mach, nu, p, t, theta, gamma):
     """:func:`turn_kernel` with the upstream Prandtl–Meyer angle nu = nu(mach) [rad] given.
 
@@ -74,7 +74,7 @@ def turn_from_nu_kernel(mach, nu, p, t, theta, gamma):
     return m2, p * pr, t * tr, st
 
 
-@numba.njit(cache=True)
+@kernel
 def aftbody_pressure_integrals(p_exit, p_inf, length, model):
     """Gauge pressure integrals along the aftbody (external nozzle), s from the exit to the trailing edge.
 
@@ -105,7 +105,7 @@ def aftbody_pressure_integrals(p_exit, p_inf, length, model):
     return f - p_inf * length, m - 0.5 * p_inf * length * length
 
 
-@numba.njit(cache=True)
+@kernel
 def aftbody_gauge_pressure(p_exit, p_inf, s_over_l, model):
     """Gauge pressure p(s) - p_inf on the aftbody at s/l_a (models of :func:`aftbody_pressure_integrals`)."""
     if model == 1:
@@ -114,7 +114,7 @@ def aftbody_gauge_pressure(p_exit, p_inf, s_over_l, model):
     return p_exit / (1.0 + s_over_l * (r - 1.0)) - p_inf
 
 
-@numba.njit(cache=True)
+@kernel
 def eckert_shear_kernel(mach, p, t, s0, s1, t_wall, gamma, r_gas):
     """Turbulent skin-friction force on a panel spanning running lengths s0..s1 from its leading edge.
 
@@ -130,13 +130,13 @@ def eckert_shear_kernel(mach, p, t, s0, s1, t_wall, gamma, r_gas):
     return eckert_shear_scale_kernel(mach, p, t, t_wall, gamma, r_gas) * eckert_length_factor(s0, s1)
 
 
-@numba.njit(cache=True)
+@kernel
 def eckert_length_factor(s0, s1):
     """s1^0.8 - s0^0.8 [m^0.8]: the length dependence of :func:`eckert_shear_kernel` (a geometry constant)."""
     return s1**0.8 - s0**0.8
 
 
-@numba.njit(cache=True)
+@kernel
 def eckert_shear_scale_kernel(mach, p, t, t_wall, gamma, r_gas):
     """Friction force of :func:`eckert_shear_kernel` per unit length factor (s1^0.8 - s0^0.8).
 

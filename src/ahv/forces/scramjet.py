@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from ahv._jit import kernel
 from ahv.errors import CHOKED, OK
 from ahv.gasdynamics import (
     area_ratio_kernel,
@@ -25,7 +25,7 @@ from ahv.gasdynamics import (
 )
 
 
-@numba.njit(cache=True)
+@kernel
 def heat_release_kernel(phi, f_st, heating_value, eta_c, cp):
     """Fuel-air ratio and total-temperature rise of the combustor.
 
@@ -46,7 +46,7 @@ def heat_release_kernel(phi, f_st, heating_value, eta_c, cp):
     return f, eta_c * f * heating_value / (cp * (1.0 + f))
 
 
-@numba.njit(cache=True)
+@kernel
 def choking_phi_kernel(rayleigh_ratio2, t02, f_st, heating_value, eta_c, cp):
     """Equivalence ratio at which the combustor exit reaches Mach 1 (thermal choking).
 
@@ -72,7 +72,7 @@ def choking_phi_kernel(rayleigh_ratio2, t02, f_st, heating_value, eta_c, cp):
     return dt0_max * cp / denom
 
 
-@numba.njit(cache=True)
+@kernel
 def isentropic_area_change_kernel(mach_in, p_in, t0, area_ratio, gamma):
     """Supersonic isentropic flow through a duct of exit/entry area ratio ``area_ratio``.
 
@@ -100,7 +100,7 @@ def isentropic_area_change_kernel(mach_in, p_in, t0, area_ratio, gamma):
     return mach_out, p_in * pr, t0 / k_out, OK
 
 
-@numba.njit(cache=True)
+@kernel
 def scramjet_kernel(
     mach1, p1, t1, phi, diffuser_ratio, nozzle_ratio, f_st, heating_value, eta_c, cp, gamma, r_gas
 ):

@@ -44,10 +44,10 @@ import math
 from dataclasses import dataclass
 from enum import IntEnum
 
-import numba
 import numpy as np
 from scipy.optimize import brentq
 
+from ahv._jit import kernel
 from ahv.errors import ConvergenceError, EnvelopeError
 from ahv.vehicle import Vehicle
 
@@ -94,42 +94,42 @@ SIGMA1: float = (math.sinh(BETA1) - math.sin(BETA1)) / (math.cosh(BETA1) + math.
 
 
 # --- nondimensional kernels (xi = x / L', 0 <= xi <= 1; analytic continuation outside) ------------------
-@numba.njit(cache=True)
+@kernel(allocates=True)  # also on arrays, whose result it allocates
 def mode_shape(xi):
     """Cantilever mode Phi(xi) = cosh b xi - cos b xi - sigma (sinh b xi - sin b xi); Phi(1) = 2."""
     b = BETA1 * xi
     return np.cosh(b) - np.cos(b) - SIGMA1 * (np.sinh(b) - np.sin(b))
 
 
-@numba.njit(cache=True)
+@kernel(allocates=True)  # also on arrays, whose result it allocates
 def mode_slope(xi):
     """dPhi/dxi = b (sinh + sin - sigma (cosh - cos)); dPhi/dxi(1) = 2.75301."""
     b = BETA1 * xi
     return BETA1 * (np.sinh(b) + np.sin(b) - SIGMA1 * (np.cosh(b) - np.cos(b)))
 
 
-@numba.njit(cache=True)
+@kernel(allocates=True)  # also on arrays, whose result it allocates
 def mode_curvature(xi):
     """d2Phi/dxi2 = b^2 (cosh + cos - sigma (sinh + sin)); zero at the free end (no moment)."""
     b = BETA1 * xi
     return BETA1 * BETA1 * (np.cosh(b) + np.cos(b) - SIGMA1 * (np.sinh(b) + np.sin(b)))
 
 
-@numba.njit(cache=True)
+@kernel(allocates=True)  # also on arrays, whose result it allocates
 def mode_shear(xi):
     """d3Phi/dxi3 = b^3 (sinh - sin - sigma (cosh + cos)); zero at the free end (no shear)."""
     b = BETA1 * xi
     return BETA1 * BETA1 * BETA1 * (np.sinh(b) - np.sin(b) - SIGMA1 * (np.cosh(b) + np.cos(b)))
 
 
-@numba.njit(cache=True)
+@kernel(allocates=True)  # also on arrays, whose result it allocates
 def mode_integral(xi):
     """int_0^xi Phi ds = (sinh - sin - sigma (cosh + cos) + 2 sigma) / b; = 2 sigma / b = 0.78299 at 1."""
     b = BETA1 * xi
     return (np.sinh(b) - np.sin(b) - SIGMA1 * (np.cosh(b) + np.cos(b)) + 2.0 * SIGMA1) / BETA1
 
 
-@numba.njit(cache=True)
+@kernel(allocates=True)  # also on arrays, whose result it allocates
 def mode_moment_integral(xi):
     """int_0^xi s Phi(s) ds, by parts: xi F(xi) - [(cosh + cos) - sigma (sinh + sin) - 2] / b^2.
 
@@ -143,7 +143,7 @@ def mode_moment_integral(xi):
 
 
 # --- dimensional kernels (beam coordinate x [m] from the CG) ---------------------------------------------
-@numba.njit(cache=True)
+@kernel(allocates=True)  # also on arrays, whose result it allocates
 def phi(x, length, mhat):
     """Mass-normalised mode phi(x) = Phi(x/L') / sqrt(mhat L') [m^0.5 kg^-0.5].
 
@@ -159,13 +159,13 @@ def phi(x, length, mhat):
     return mode_shape(x / length) / np.sqrt(mhat * length)
 
 
-@numba.njit(cache=True)
+@kernel(allocates=True)  # also on arrays, whose result it allocates
 def phi_slope(x, length, mhat):
     """Mode slope dphi/dx = Phi'(x/L') / (L' sqrt(mhat L')) [rad per unit eta]; arguments as :func:`phi`."""
     return mode_slope(x / length) / (length * np.sqrt(mhat * length))
 
 
-@numba.njit(cache=True)
+@kernel
 def segment_integrals(x0, x1, length, mhat):
     """Closed-form int_{x0}^{x1} phi dx and int_{x0}^{x1} x phi dx over a beam segment.
 
@@ -195,7 +195,7 @@ def segment_integrals(x0, x1, length, mhat):
     return i0, i1
 
 
-@numba.njit(cache=True)
+@kernel
 def panel_angle_change(tip_slope, eta):
     """Panel rotation delta_tau = phi'(L') eta [rad] (beam slope at the free end; model notes §1.3)."""
     return tip_slope * eta

@@ -14,22 +14,18 @@ many rows it wrote, so the partial result is kept.
 Everything is passed as arrays and the RHS is one statically known function, so numba's cache serves every
 model and force source without recompilation (ARCHITECTURE.md §3).
 
-No reference counting on the hot path: numba's runtime counts the references to an array with an atomic
-increment and decrement wherever a (numba-inlined) function receives one, and along this call tree that was
-some 200 atomic operations per step -- about half of a tabulated step's time (2.5 -> 1.3 us measured with
-``benchmarks/bench_sim.py``). So everything called once per step or stage (:func:`rk4_step`, the
-controller, the table and direct force kernels) compiles with numba's ``_nrt=False``: no runtime, hence no
-counting and no allocation -- they allocate nothing, every work array is passed in. :func:`run_kernel`
-keeps the runtime: it allocates those arrays, and they outlive every call.
+Everything called once per step or stage allocates nothing and compiles without numba's runtime (no
+reference counting; :mod:`ahv._jit` explains why); :func:`run_kernel` allocates the work arrays they take,
+which outlive every call.
 """
 
 from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from ahv._jit import kernel
 from ahv.control.ahv_loops import CONTROLLER_DIAG, N_C, C, controller_kernel
 from ahv.dynamics.actuators import actuator_rhs_kernel
 from ahv.dynamics.eom import N_STATES, S, forces_at, rhs_kernel
@@ -62,7 +58,7 @@ _NDIAG = len(CONTROLLER_DIAG)
 # command profile rows: (kind 0 step / 1 ramp, t0, t1, delta)
 
 
-@numba.njit(cache=True)
+@kernel
 def command_at(t, base, profile):
     """Value and rate of a command: ``base`` plus steps and ramps (rows of ``profile``)."""
     value = base
@@ -80,7 +76,7 @@ def command_at(t, base, profile):
     return value, rate
 
 
-@numba.njit(cache=True, inline="always")
+@kernel(inline=True)
 def _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, dz, u, cache=None):
     """dz/dt of plant + actuators for held actuator commands ``cmd``; returns the plant status.
 
@@ -99,7 +95,7 @@ def _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, dz, u, cach
     return OK
 
 
-@numba.njit(cache=True, _nrt=False)  # no reference counting: see the module docstring
+@kernel
 def rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, acc, k, zt, u, cache=None):
     """One classical RK4 step of plant + actuators with the actuator commands ``cmd`` held; updates ``z``.
 
@@ -127,7 +123,7 @@ def rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, acc, k, zt
     return OK
 
 
-@numba.njit(cache=True)
+@kernel(allocates=True)  # it allocates the work arrays every per-step kernel takes
 def run_kernel(
     model, z0, c0, n_steps, dt, save_every, v_base, v_profile, a_base, a_profile, tau_pre,
     cp, fp, dp, dpd, ap, dist, ts, tst, tn, td, dts, dtst, dtn, dtd, out,

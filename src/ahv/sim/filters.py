@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from ahv._jit import kernel
 
 PADLEN = 9
 """Samples of odd extension at each end: scipy's default 3 (2 n_sections + 1) for one section."""
@@ -29,7 +30,7 @@ def butter2_lowpass(cutoff_hz: float, fs_hz: float) -> tuple[float, float, float
     return b0, 2.0 * b0, b0, 2.0 * (k * k - 1.0) / norm, (1.0 - math.sqrt(2.0) * k + k * k) / norm
 
 
-@numba.njit(cache=True)
+@kernel
 def _biquad(x, b0, b1, b2, a1, a2, z0, z1, y):
     """Transposed direct form II (as ``scipy.signal.sosfilt``) from state (z0, z1); writes ``y``."""
     for i in range(x.size):
