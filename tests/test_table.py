@@ -18,7 +18,8 @@ import pytest
 import xarray as xr
 from scipy.interpolate import RegularGridInterpolator
 
-import ahv.table as table_mod
+import ahv.table.build as table_build
+import ahv.table.cache as table_cache
 from ahv.atmosphere import us1976_kernel
 from ahv.errors import (
     CHOKED,
@@ -349,13 +350,13 @@ def test_load_user_table_without_status(coarse, tmp_path):
 @pytest.fixture
 def counting_build(monkeypatch):
     calls = []
-    real = table_mod.build_table
+    real = table_build.build_table
 
-    def build(model, grid="default", progress=True, source=table_mod.DEFAULT_SOURCE):
+    def build(model, grid="default", progress=True, source=table_build.DEFAULT_SOURCE):
         calls.append(grid)
         return real(model, grid, progress=False, source=source)
 
-    monkeypatch.setattr(table_mod, "build_table", build)
+    monkeypatch.setattr(table_cache, "build_table", build)  # the name cached_table calls
     return calls
 
 
@@ -410,10 +411,10 @@ def test_spot_check_detects_a_table_that_disagrees_with_the_model(coarse):
     # build_table compares nodes with forces_kernel called directly, to catch a stale numba cache of the
     # compiled build loop (cache=True does not track edits of ahv.forces)
     data, status = coarse.data.copy(), coarse.status.copy()
-    assert table_mod._agrees_with_model(MODEL, coarse.grid, data, status, 0, coarse.grid.n_nodes)
+    assert table_build._agrees_with_model(MODEL, coarse.grid, data, status, 0, coarse.grid.n_nodes)
     ok = np.flatnonzero(status == OK)
     data[ok] *= 1.0 + 1e-6
-    assert not table_mod._agrees_with_model(MODEL, coarse.grid, data, status, 0, coarse.grid.n_nodes)
+    assert not table_build._agrees_with_model(MODEL, coarse.grid, data, status, 0, coarse.grid.n_nodes)
 
 
 def test_kernel_callable_from_compiled_code_with_default_policy(coarse):

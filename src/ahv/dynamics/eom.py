@@ -36,7 +36,7 @@ from ahv._jit import kernel
 from ahv.constants import G0, R_EARTH_US76
 from ahv.errors import NONFINITE, OK, ConfigError
 from ahv.forces.model import design_forces_kernel, forces_rates_kernel
-from ahv.table import design_lookup_kernel, table_lookup_kernel
+from ahv.table.kernels import design_lookup_kernel, table_lookup_kernel
 
 STATE_NAMES = ("V", "alpha", "q", "h", "theta", "eta_f", "eta_f_dot", "eta_a", "eta_a_dot")
 STATE_UNITS = ("m/s", "rad", "rad/s", "m", "rad", "-", "1/s", "-", "1/s")

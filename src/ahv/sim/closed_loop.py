@@ -30,7 +30,7 @@ from ahv.control.ahv_loops import CONTROLLER_DIAG, N_C, C, controller_kernel
 from ahv.dynamics.actuators import actuator_rhs_kernel
 from ahv.dynamics.eom import N_STATES, S, forces_at, rhs_kernel
 from ahv.errors import DIVERGED, NONFINITE, OK
-from ahv.table import CORNER_CACHE_SIZE
+from ahv.table.kernels import CORNER_CACHE_SIZE
 
 CHANNELS = (
     "V", "alpha", "q", "h", "theta", "eta_f", "eta_f_dot", "eta_a", "eta_a_dot",

@@ -1,0 +1,471 @@
+"""Compiled lookup kernels of the force table: locate, multilinear corner sums, the corner cache, the design
+lookup and the eta = 0 slice (the lookup policy of :mod:`ahv.table`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ahv._jit import kernel
+from ahv.atmosphere import speed_of_sound_kernel
+from ahv.errors import (
+    ABOVE_RANGE,
+    BELOW_RANGE,
+    CHOKED,
+    NONFINITE,
+    OK,
+)
+from ahv.table.grid import EDGE_TOL, N_CORNERS, N_OUT, POLICY_CLIP, POLICY_ERROR
+from ahv.units import DEG
+
+
+@kernel(inline=True)
+def node_strides(n):
+    """C-order strides in nodes of the first six axes (the last axis has stride 1)."""
+    k5 = n[6]
+    k4 = k5 * n[5]
+    k3 = k4 * n[4]
+    k2 = k3 * n[3]
+    k1 = k2 * n[2]
+    return k1 * n[1], k1, k2, k3, k4, k5
+
+
+@kernel(allocates=True)
+def rigid_slice_data(start, step, n, data, n_out):
+    """Node data of :meth:`ForceTable.rigid_slice`: the multilinear value at eta = 0 at every (h, M, a, de,
+    phi) node.
+
+    At a node of the other five axes only the four (eta_f, eta_a) corners around eta = 0 carry weight, so
+    each value is their bilinear combination, summed in the order of :func:`_corner_sum` (the same value as
+    a lookup there); a NaN corner of non-zero weight makes the row NaN, as a lookup reports it choked.
+    """
+    out = np.full((n_out[0] * n_out[1] * n_out[2] * 4 * n_out[5] * n_out[6], N_OUT), np.nan)
+    i3, t3, st3 = locate(0.0, start[3], step[3], n[3], POLICY_ERROR)
+    i4, t4, st4 = locate(0.0, start[4], step[4], n[4], POLICY_ERROR)
+    if st3 != OK or st4 != OK:  # eta = 0 outside the table: no rigid slice values
+        return out
+    k0, k1, k2, k3, k4, k5 = node_strides(n)
+    acc = np.empty(N_OUT)
+    row = 0
+    for i0 in range(n[0]):
+        for i1 in range(n[1]):
+            for i2 in range(n[2]):
+                for _ in range(4):  # (eta_f, eta_a) nodes (0,0), (0,1), (1,0), (1,1): the same values
+                    for i5 in range(n[5]):
+                        for i6 in range(n[6]):
+                            node = i0 * k0 + i1 * k1 + i2 * k2 + i3 * k3 + i4 * k4 + i5 * k5 + i6
+                            acc[:] = 0.0
+                            choked = False
+                            for b3 in range(2):
+                                w3 = t3 if b3 else 1.0 - t3
+                                for b4 in range(2):
+                                    w = w3 * (t4 if b4 else 1.0 - t4)
+                                    if w == 0.0:
+                                        continue
+                                    r = node + b3 * k3 + b4 * k4
+                                    for j in range(N_OUT):
+                                        choked |= math.isnan(data[r, j])
+                                        acc[j] += w * data[r, j]
+                            if not choked:
+                                out[row] = acc
+                            row += 1
+    return out
+
+
+@kernel(inline=True)
+def locate(x, start, step, n, policy):
+    """Cell index i (0 <= i <= n - 2), fraction t in [0, 1] and status of coordinate x on a uniform axis.
+
+    Within ``EDGE_TOL`` steps of a node, x snaps onto it, so node values are reproduced exactly and a
+    lookup on a node never touches a neighbouring NaN node.
+    """
+    s = (x - start) / step
+    last = n - 1
+    if s < 0.0:
+        if s < -EDGE_TOL and policy != POLICY_CLIP:
+            return 0, 0.0, BELOW_RANGE
+        s = 0.0
+    elif s > last:
+        if s > last + EDGE_TOL and policy != POLICY_CLIP:
+            return 0, 0.0, ABOVE_RANGE
+        s = float(last)
+    r = math.floor(s + 0.5)
+    if abs(s - r) < EDGE_TOL:
+        s = r
+    i = int(s)
+    if i > n - 2:
+        i = n - 2
+    return i, s - i, OK
+
+
+@kernel(inline=True)
+def locate_state(h, v, alpha, eta_f, eta_a, start, step, n, policy):
+    """Cells and fractions of the first five axes at (h, V, alpha, eta_f, eta_a), and a status.
+
+    The Mach coordinate uses the US-1976 speed of sound at ``h``; alpha is converted to degrees.
+    """
+    i0, t0, st = locate(h, start[0], step[0], n[0], policy)
+    if st != OK:
+        return 0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, st
+    a = speed_of_sound_kernel(h)
+    if not a > 0.0:  # altitude outside US-1976 (only reachable with a user table and policy clip)
+        return 0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, ABOVE_RANGE if h > 0.0 else BELOW_RANGE
+    i1, t1, st = locate(v / a, start[1], step[1], n[1], policy)
+    if st != OK:
+        return 0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, st
+    i2, t2, st = locate(alpha / DEG, start[2], step[2], n[2], policy)
+    if st != OK:
+        return 0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, st
+    i3, t3, st = locate(eta_f, start[3], step[3], n[3], policy)
+    if st != OK:
+        return 0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, st
+    i4, t4, st = locate(eta_a, start[4], step[4], n[4], policy)
+    return i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, st
+
+
+# The lookup kernels from here on allocate nothing, like every per-step kernel of a simulation; the
+# interpolation sums may contract FMAs (ahv._jit).
+@kernel(contract=True)
+def table_lookup_kernel(
+    h, v, alpha, eta_f, eta_a, delta_e, phi, start, step, n, data, policy=POLICY_ERROR, cache=None
+):  # fmt: skip
+    """Multilinear lookup of the six forces at one state (compiled; never raises).
+
+    Parameters
+    ----------
+    h : float
+        Geometric altitude [m].
+    v : float
+        Airspeed [m/s]; converted to the Mach axis with the US-1976 speed of sound at ``h``.
+    alpha, delta_e : float
+        Angle of attack and elevator deflection [rad] (the axes are in degrees).
+    eta_f, eta_a : float
+        Beam-mode generalised coordinates [kg^0.5 m^0.5].
+    phi : float
+        Fuel equivalence ratio [-].
+    start, step : ndarray of float64, shape (7,)
+        First node and spacing of each axis of :data:`AXIS_NAMES` [axis units].
+    n : ndarray of int64, shape (7,)
+        Nodes per axis.
+    data : ndarray of float64, shape (prod(n), 6), C-contiguous
+        Node values, flat index in C order of the axes.
+    policy : int
+        :data:`POLICY_ERROR` (default) or :data:`POLICY_CLIP`.
+    cache : ndarray of float64, shape (CORNER_CACHE_SIZE,), optional
+        The corners of the last cell looked up (:func:`new_corner_cache`): a caller that looks up many
+        nearby states (an integrator) passes one, and the corners are gathered only when the cell changes.
+
+    Returns
+    -------
+    lift, drag, moment, thrust, n_f, n_a : float
+        As :func:`~ahv.forces.model.forces_kernel`; NaN unless ``status == OK``.
+    status : int
+        ``OK``; ``NONFINITE``; ``BELOW_RANGE`` / ``ABOVE_RANGE`` (a coordinate off its axis, policy
+        error; or an altitude outside US-1976 under either policy); ``CHOKED`` (a corner with non-zero
+        weight is NaN).
+
+    Notes
+    -----
+    O(1) per axis: s = (x - start) / step, i = min(floor(s), n - 2), t = s - i (s snaps to a node
+    within 1e-9); then :func:`_corner_sum` over the 128 corners of the cell (~0.25 us per call), or with a
+    cache :func:`_cached_corner_sum`. Corners of zero weight do not count. No allocation.
+    """
+    nan = np.nan
+    if not (
+        math.isfinite(h) and math.isfinite(v) and math.isfinite(alpha) and math.isfinite(eta_f)
+        and math.isfinite(eta_a) and math.isfinite(delta_e) and math.isfinite(phi)
+    ):  # fmt: skip
+        return nan, nan, nan, nan, nan, nan, NONFINITE
+    i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, st = locate_state(
+        h, v, alpha, eta_f, eta_a, start, step, n, policy
+    )
+    if st != OK:
+        return nan, nan, nan, nan, nan, nan, st
+    i5, t5, st = locate(delta_e / DEG, start[5], step[5], n[5], policy)
+    if st != OK:
+        return nan, nan, nan, nan, nan, nan, st
+    i6, t6, st = locate(phi, start[6], step[6], n[6], policy)
+    if st != OK:
+        return nan, nan, nan, nan, nan, nan, st
+    if cache is None:
+        return _corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data)
+    return _cached_corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data, cache)
+
+
+CORNER_CACHE_SIZE = 1 + (N_OUT + 1) * N_CORNERS
+"""Length of a corner cache: the cell's node index, its 128 corners output-major, 128 weights."""
+
+
+def new_corner_cache() -> np.ndarray:
+    """An empty corner cache for :func:`table_lookup_kernel` (it holds no cell yet)."""
+    return np.full(CORNER_CACHE_SIZE, -1.0)
+
+
+@kernel(contract=True, reassoc=True)
+def _cached_corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data, cache):
+    """:func:`_corner_sum` through a cache of the cell's corners (same value to rounding).
+
+    When the cell differs from the cached one, its 128 corners are gathered output-major into ``cache``;
+    the 128 tensor-product weights and six dot products then run over contiguous memory, which the compiler
+    vectorises (reassociation allowed; measured ~2x faster than the scattered sum when the cell repeats, as
+    it does from step to step of an integrator). A NaN result is settled by :func:`_corner_sum_careful`.
+    """
+    k0, k1, k2, k3, k4, k5 = node_strides(n)
+    node = i0 * k0 + i1 * k1 + i2 * k2 + i3 * k3 + i4 * k4 + i5 * k5 + i6
+    nc = N_CORNERS
+    if cache[0] != node:
+        for c in range(nc):  # corner c takes the upper node of axis k where bit 6 - k of c is set
+            off = node + (k0 if c & 64 else 0) + (k1 if c & 32 else 0) + (k2 if c & 16 else 0)
+            off += (k3 if c & 8 else 0) + (k4 if c & 4 else 0) + (k5 if c & 2 else 0) + (c & 1)
+            for j in range(N_OUT):
+                cache[1 + j * nc + c] = data[off, j]
+        cache[0] = node
+    w = 1 + N_OUT * nc
+    cache[w] = 1.0
+    m = 1
+    for t in (t6, t5, t4, t3, t2, t1, t0):  # doubling: weights of the last k axes, lowest bits first
+        u = 1.0 - t
+        for c in range(m):
+            cache[w + m + c] = cache[w + c] * t
+            cache[w + c] = cache[w + c] * u
+        m *= 2
+    r0 = r1 = r2 = r3 = r4 = r5 = 0.0
+    for c in range(nc):
+        wc = cache[w + c]
+        r0 += wc * cache[1 + c]
+        r1 += wc * cache[1 + nc + c]
+        r2 += wc * cache[1 + 2 * nc + c]
+        r3 += wc * cache[1 + 3 * nc + c]
+        r4 += wc * cache[1 + 4 * nc + c]
+        r5 += wc * cache[1 + 5 * nc + c]
+    if math.isnan(r0 + r1 + r2 + r3 + r4 + r5):
+        return _corner_sum_careful(node, k0, k1, k2, k3, k4, k5, t0, t1, t2, t3, t4, t5, t6, data)
+    return r0, r1, r2, r3, r4, r5, OK
+
+
+@kernel
+def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, policy, out):
+    """Lift, drag, moment and thrust at eta_f = eta_a = 0 for four inputs, sharing one locate.
+
+    The controller's rigid design model (paper Section 4) needs the forces at (delta_e, phi), (0, phi),
+    (delta_e, 0) and (0, 0) for the Eq. (43) control effectiveness relative to zero input. The first five
+    axes are located once (one atmosphere call); each of the four rows is then one :func:`_corner_sum`.
+    On a table whose eta axes are the nodes {0, 1} (:meth:`ForceTable.rigid_slice`) the eta = 0 weights are
+    exactly 0 or 1 and each row visits 32 corners.
+
+    Parameters
+    ----------
+    h, v, alpha, delta_e, phi : float
+        As :func:`table_lookup_kernel`.
+    start, step, n, data, policy
+        As :func:`table_lookup_kernel`.
+    out : ndarray (4, 4)
+        Receives rows (delta_e, phi), (0, phi), (delta_e, 0), (0, 0) of (lift, drag, moment, thrust).
+
+    Returns
+    -------
+    int
+        ``OK`` or the status of the first failing lookup (``out`` then incomplete).
+    """
+    if not (
+        math.isfinite(h) and math.isfinite(v) and math.isfinite(alpha) and math.isfinite(delta_e)
+        and math.isfinite(phi)
+    ):  # fmt: skip
+        return NONFINITE
+    i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, st = locate_state(h, v, alpha, 0.0, 0.0, start, step, n, policy)
+    if st != OK:
+        return st
+    de_i, de_t, st = locate(delta_e / DEG, start[5], step[5], n[5], policy)
+    if st != OK:
+        return st
+    de0_i, de0_t, st = locate(0.0, start[5], step[5], n[5], policy)
+    if st != OK:
+        return st
+    ph_i, ph_t, st = locate(phi, start[6], step[6], n[6], policy)
+    if st != OK:
+        return st
+    ph0_i, ph0_t, st = locate(0.0, start[6], step[6], n[6], policy)
+    if st != OK:
+        return st
+    for k in range(4):
+        for j in range(4):
+            out[k, j] = 0.0
+    _design_corner_sum(i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, de_i, de_t, de0_i, de0_t, ph_i, ph_t, ph0_i,
+                       ph0_t, n, data, out)  # fmt: skip
+    for k in range(4):
+        if math.isnan(out[k, 0] + out[k, 1] + out[k, 2] + out[k, 3]):  # settle NaN corners as the lookup does
+            i5, t5 = (de_i, de_t) if k == 0 or k == 2 else (de0_i, de0_t)
+            i6, t6 = (ph_i, ph_t) if k < 2 else (ph0_i, ph0_t)
+            lift, drag, moment, thrust, _, _, st = _corner_sum(
+                i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data
+            )
+            if st != OK:
+                return st
+            out[k, 0], out[k, 1], out[k, 2], out[k, 3] = lift, drag, moment, thrust
+    return OK
+
+
+@kernel(contract=True)
+def _design_corner_sum(i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, de_i, de_t, de0_i, de0_t, ph_i, ph_t, ph0_i,
+                       ph0_t, n, data, out):  # fmt: skip
+    """Add the multilinear (L, D, M, T) of the four :func:`design_lookup_kernel` rows into ``out``.
+
+    One pass over the blocks of the first five axes (32, enumerated by the bits of b; zero weights skipped,
+    so 8 on the eta = 0 slice) serves all four rows; in each block a row adds its (delta_e, phi) corners of
+    non-zero weight (1, 2 or 4: delta_e = 0 and phi = 0 are nodes of the built-in grids). NaN corners are
+    not skipped here; the caller settles a NaN row with :func:`_corner_sum`.
+    """
+    zero = np.uint64(0)
+    one = np.uint64(1)
+    k0, k1, k2, k3, k4, k5 = node_strides(n)  # unsigned: no wraparound checks on the offsets
+    s0, s1, s2 = np.uint64(k0), np.uint64(k1), np.uint64(k2)
+    s3, s4, s5 = np.uint64(k3), np.uint64(k4), np.uint64(k5)
+    base = np.uint64(i0) * s0 + np.uint64(i1) * s1 + np.uint64(i2) * s2 + np.uint64(i3) * s3
+    base += np.uint64(i4) * s4
+    for b in range(32):
+        w = (t0 if b & 16 else 1.0 - t0) * (t1 if b & 8 else 1.0 - t1) * (t2 if b & 4 else 1.0 - t2)
+        w *= (t3 if b & 2 else 1.0 - t3) * (t4 if b & 1 else 1.0 - t4)
+        if w == 0.0:
+            continue
+        p = base + (s0 if b & 16 else zero) + (s1 if b & 8 else zero) + (s2 if b & 4 else zero)
+        p += (s3 if b & 2 else zero) + (s4 if b & 1 else zero)
+        for k in range(4):
+            with_de = k == 0 or k == 2
+            i5, t5 = (de_i, de_t) if with_de else (de0_i, de0_t)
+            i6, t6 = (ph_i, ph_t) if k < 2 else (ph0_i, ph0_t)
+            q = p + np.uint64(i5) * s5 + np.uint64(i6)
+            for c in range(4):
+                wc = w * (t5 if c & 2 else 1.0 - t5) * (t6 if c & 1 else 1.0 - t6)
+                if wc == 0.0:
+                    continue
+                r = q + (s5 if c & 2 else zero) + (one if c & 1 else zero)
+                out[k, 0] += wc * data[r, 0]
+                out[k, 1] += wc * data[r, 1]
+                out[k, 2] += wc * data[r, 2]
+                out[k, 3] += wc * data[r, 3]
+
+
+@kernel(contract=True)
+def _corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data):
+    """Multilinear value of the six outputs in cell (i0 .. i6) at fractions (t0 .. t6), and a status.
+
+    The sum over the 128 corners of prod_k (t_k or 1 - t_k) times the corner's node values, as nested loops
+    over the first five axes (32 weights built up level by level, zero weights skipped); each block adds
+    its weight times two runs of 12 contiguous floats (nodes (i5, i6), (i5, i6 + 1) and (i5 + 1, i6),
+    (i5 + 1, i6 + 1)), and the (delta_e, phi) bilinear weights are applied once at the end. Offsets are
+    unsigned, so the compiler drops the negative-index wraparound (it cost ~30 % of the loop); FMA
+    contraction is allowed. A NaN in a zero-weight (delta_e, phi) node may poison this sum, so a NaN result
+    is settled by :func:`_corner_sum_careful`, which returns ``CHOKED`` only for a NaN corner of non-zero
+    weight.
+    """
+    zero = np.uint64(0)
+    one = np.uint64(1)
+    k0, k1, k2, k3, k4, k5 = node_strides(n)  # unsigned: no wraparound checks on the offsets
+    s0, s1, s2 = np.uint64(k0), np.uint64(k1), np.uint64(k2)
+    s3, s4, s5 = np.uint64(k3), np.uint64(k4), np.uint64(k5)
+    base = (
+        np.uint64(i0) * s0 + np.uint64(i1) * s1 + np.uint64(i2) * s2 + np.uint64(i3) * s3
+        + np.uint64(i4) * s4 + np.uint64(i5) * s5 + np.uint64(i6)
+    )  # fmt: skip
+    p0 = p1 = p2 = p3 = p4 = p5 = p6 = p7 = p8 = p9 = p10 = p11 = 0.0
+    q0 = q1 = q2 = q3 = q4 = q5 = q6 = q7 = q8 = q9 = q10 = q11 = 0.0
+    for b0 in range(2):
+        w0 = t0 if b0 else 1.0 - t0
+        if w0 == 0.0:
+            continue
+        o0 = base + (s0 if b0 else zero)
+        for b1 in range(2):
+            w1 = w0 * (t1 if b1 else 1.0 - t1)
+            if w1 == 0.0:
+                continue
+            o1 = o0 + (s1 if b1 else zero)
+            for b2 in range(2):
+                w2 = w1 * (t2 if b2 else 1.0 - t2)
+                if w2 == 0.0:
+                    continue
+                o2 = o1 + (s2 if b2 else zero)
+                for b3 in range(2):
+                    w3 = w2 * (t3 if b3 else 1.0 - t3)
+                    if w3 == 0.0:
+                        continue
+                    o3 = o2 + (s3 if b3 else zero)
+                    for b4 in range(2):
+                        w = w3 * (t4 if b4 else 1.0 - t4)
+                        if w == 0.0:
+                            continue
+                        p = o3 + (s4 if b4 else zero)
+                        q = p + s5
+                        p0 += w * data[p, 0]
+                        p1 += w * data[p, 1]
+                        p2 += w * data[p, 2]
+                        p3 += w * data[p, 3]
+                        p4 += w * data[p, 4]
+                        p5 += w * data[p, 5]
+                        p6 += w * data[p + one, 0]
+                        p7 += w * data[p + one, 1]
+                        p8 += w * data[p + one, 2]
+                        p9 += w * data[p + one, 3]
+                        p10 += w * data[p + one, 4]
+                        p11 += w * data[p + one, 5]
+                        q0 += w * data[q, 0]
+                        q1 += w * data[q, 1]
+                        q2 += w * data[q, 2]
+                        q3 += w * data[q, 3]
+                        q4 += w * data[q, 4]
+                        q5 += w * data[q, 5]
+                        q6 += w * data[q + one, 0]
+                        q7 += w * data[q + one, 1]
+                        q8 += w * data[q + one, 2]
+                        q9 += w * data[q + one, 3]
+                        q10 += w * data[q + one, 4]
+                        q11 += w * data[q + one, 5]
+    u00 = (1.0 - t5) * (1.0 - t6)
+    u01 = (1.0 - t5) * t6
+    u10 = t5 * (1.0 - t6)
+    u11 = t5 * t6
+    lift = u00 * p0 + u01 * p6 + u10 * q0 + u11 * q6
+    drag = u00 * p1 + u01 * p7 + u10 * q1 + u11 * q7
+    moment = u00 * p2 + u01 * p8 + u10 * q2 + u11 * q8
+    thrust = u00 * p3 + u01 * p9 + u10 * q3 + u11 * q9
+    n_f = u00 * p4 + u01 * p10 + u10 * q4 + u11 * q10
+    n_a = u00 * p5 + u01 * p11 + u10 * q5 + u11 * q11
+    if math.isnan(lift + drag + moment + thrust + n_f + n_a):
+        k0, k1, k2, k3, k4, k5 = node_strides(n)
+        node = i0 * k0 + i1 * k1 + i2 * k2 + i3 * k3 + i4 * k4 + i5 * k5 + i6
+        return _corner_sum_careful(node, k0, k1, k2, k3, k4, k5, t0, t1, t2, t3, t4, t5, t6, data)
+    return lift, drag, moment, thrust, n_f, n_a, OK
+
+
+@kernel
+def _corner_sum_careful(base, s0, s1, s2, s3, s4, s5, t0, t1, t2, t3, t4, t5, t6, data):
+    """Corner loop that skips zero weights and returns ``CHOKED`` on a NaN corner of non-zero weight.
+
+    Corner c (0 <= c < 128) takes the upper node of axis k where bit 6 - k of c is set.
+    """
+    nan = np.nan
+    lift = drag = moment = thrust = n_f = n_a = 0.0
+    for c in range(128):
+        w = (t0 if c & 64 else 1.0 - t0) * (t1 if c & 32 else 1.0 - t1) * (t2 if c & 16 else 1.0 - t2)
+        w *= (t3 if c & 8 else 1.0 - t3) * (t4 if c & 4 else 1.0 - t4)
+        w *= (t5 if c & 2 else 1.0 - t5) * (t6 if c & 1 else 1.0 - t6)
+        if w == 0.0:
+            continue
+        off = base + (s0 if c & 64 else 0) + (s1 if c & 32 else 0) + (s2 if c & 16 else 0)
+        off += (s3 if c & 8 else 0) + (s4 if c & 4 else 0) + (s5 if c & 2 else 0) + (c & 1)
+        r0 = data[off, 0]
+        r1 = data[off, 1]
+        r2 = data[off, 2]
+        r3 = data[off, 3]
+        r4 = data[off, 4]
+        r5 = data[off, 5]
+        if math.isnan(r0 + r1 + r2 + r3 + r4 + r5):
+            return nan, nan, nan, nan, nan, nan, CHOKED
+        lift += w * r0
+        drag += w * r1
+        moment += w * r2
+        thrust += w * r3
+        n_f += w * r4
+        n_a += w * r5
+    return lift, drag, moment, thrust, n_f, n_a, OK
