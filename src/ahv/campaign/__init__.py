@@ -13,8 +13,8 @@
 * :mod:`ahv.campaign.summary` -- statistics, worst runs, PNG figures and ``summary.html``.
 * :mod:`ahv.campaign.runner` -- :func:`run_campaign`, the driver.
 
-The names below are imported on first use, so that ``import ahv.campaign`` (which every ``ahv`` command
-does, to register ``ahv campaign``) stays cheap.
+The names below are imported on first use, so that ``import ahv.campaign`` stays cheap. The ``ahv campaign``
+command is in :mod:`ahv.cli.campaign`.
 
 Examples
 --------

@@ -6,6 +6,7 @@
 * :mod:`ahv.report.paper` -- the published numbers and tolerances;
 * :mod:`ahv.report.formatting` -- the one formatting rule shared by the HTML and its tests;
 * :mod:`ahv.report.html` -- the self-contained HTML page;
-* :mod:`ahv.report.choices` -- the modelling choices the paper leaves open, with this run's settings;
-* :mod:`ahv.report.cli` -- the ``ahv reproduce`` command.
+* :mod:`ahv.report.choices` -- the modelling choices the paper leaves open, with this run's settings.
+
+The ``ahv reproduce`` command is in :mod:`ahv.cli.report`.
 """

@@ -1,4 +1,4 @@
-"""``ahv reproduce`` (registered on the ``ahv`` app when :mod:`ahv.cli` is imported).
+"""``ahv reproduce`` (registered on the ``ahv`` app by :mod:`ahv.cli.app`).
 
 Progress goes to stderr (a ``rich`` task list on a terminal, one line per task otherwise); the result to
 stdout (a short listing, or one JSON object with ``--json``). Exit codes: 0 when every task ran (misses
@@ -18,7 +18,7 @@ from typing import Annotated, Any
 
 import typer
 
-from ahv.cli import JsonOption, command, emit
+from ahv.cli.common import JsonOption, command, emit
 
 __all__ = ["RichReporter", "reproduce"]
 
@@ -98,7 +98,6 @@ class RichReporter:
             self.progress = None
 
 
-@command
 def reproduce(
     out: Annotated[Path, typer.Option(help="Output directory (created if missing).")] = Path("reproduction"),
     quick: Annotated[
@@ -169,3 +168,8 @@ def reproduce(
         names = ", ".join(f"{t['name']} ({t['error']})" for t in failed)
         typer.echo(f"ahv: reproduce: {len(failed)} task(s) not done: {names}; the rest is in {out}", err=True)
         raise typer.Exit(1)
+
+
+def register(app: typer.Typer) -> None:
+    """Add the command of this module to ``app``."""
+    command(app, reproduce)

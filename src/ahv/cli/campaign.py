@@ -1,4 +1,4 @@
-"""``ahv campaign`` (registered on the ``ahv`` app when :mod:`ahv.cli` is imported).
+"""``ahv campaign`` (registered on the ``ahv`` app by :mod:`ahv.cli.app`).
 
 Exit codes: 0 when the campaign meets its pass criteria, 3 when it does not (the results are written all
 the same), 2 for a bad campaign file or option, 1 for another failure (e.g. a lost Dask cluster; the
@@ -14,7 +14,7 @@ from typing import Annotated, Any
 
 import typer
 
-from ahv.cli import JsonOption, command, emit
+from ahv.cli.common import JsonOption, command, emit
 from ahv.errors import ConfigError, InputError
 
 __all__ = ["RichProgress", "campaign"]
@@ -77,7 +77,6 @@ def _list() -> None:
         typer.echo(f"  {name}  {description}")
 
 
-@command
 def campaign(
     file: Annotated[
         str | None, typer.Argument(help="Campaign TOML file, or a built-in name (fig4-corners).")
@@ -179,3 +178,8 @@ def campaign(
             typer.echo(f"  run {w['run']} ({values}): {w['status']}; {w['failed'] or w['message']}")
     if not result.passed:
         raise typer.Exit(3)
+
+
+def register(app: typer.Typer) -> None:
+    """Add the command of this module to ``app``."""
+    command(app, campaign)
