@@ -2,7 +2,7 @@
 """One-command front door for ahv (stdlib only, so it runs on a fresh machine with Python >= 3.11).
 
     python dev.py run    # create .venv, install ahv, run the main job
-    python dev.py test   # create .venv, install ahv[test], run ruff and the whole test suite
+    python dev.py test   # create .venv, install ahv[test], run ruff (lint + format) and all the tests
 
 Both are idempotent: the virtual environment in ``.venv`` is created once and reused; pip skips what is
 already installed. Extra arguments after ``run`` go to the ``ahv`` command; after ``test``, to pytest.
@@ -72,6 +72,7 @@ def main(argv: list[str]) -> None:
     else:
         ensure_env("test")
         sh(PY, "-m", "ruff", "check", "src", "tests", "benchmarks", "dev.py")
+        sh(PY, "-m", "ruff", "format", "--check", "src", "tests", "benchmarks", "dev.py")
         sh(PY, "-m", "pytest", *rest)
 
 

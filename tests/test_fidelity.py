@@ -22,13 +22,17 @@ PINNED_TRIM = {
 }
 PINNED_MODES = {  # paper Table 2 in the comments
     "rigid": {  # -1.25, 1.20; -1.15e-5 +- 3.69e-2i; -5.97e-4
-        "short period": [-1.56628, 1.49288], "phugoid": [3.404e-5 + 0.037863j], "altitude": [-8.5072e-4],
+        "short period": [-1.56628, 1.49288],
+        "phugoid": [3.404e-5 + 0.037863j],
+        "altitude": [-8.5072e-4],
     },
     "weak": {  # flex -0.39 +- 19.96i, -0.32 +- 14.93i
-        "short period": [-1.82542, 1.74620], "flex": [-0.392245 + 20.18047j, -0.317654 + 14.99718j],
+        "short period": [-1.82542, 1.74620],
+        "flex": [-0.392245 + 20.18047j, -0.317654 + 14.99718j],
     },
     "strong": {  # aeroelastic -2.344 +- 44.9i, -1.112 +- 26.045i; short period -1.732, 1.670
-        "short period": [-2.11653, 2.02783], "aeroelastic": [-1.018718 + 31.71549j, -0.711852 + 20.57495j],
+        "short period": [-2.11653, 2.02783],
+        "aeroelastic": [-1.018718 + 31.71549j, -0.711852 + 20.57495j],
     },
 }
 

@@ -1,5 +1,4 @@
-"""``ahv trim``, ``ahv modes`` and ``ahv linearize``: steady flight and the linearised models.
-"""
+"""``ahv trim``, ``ahv modes`` and ``ahv linearize``: steady flight and the linearised models."""
 
 from __future__ import annotations
 

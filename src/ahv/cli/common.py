@@ -67,8 +67,6 @@ def emit(data: dict[str, Any], as_json: bool, title: str = "") -> None:
         typer.echo(f"  {key:<{width}}  {text}")
 
 
-
-
 def force_model(vehicle_file: Path | None, viscous: bool):
     """The force model of the ``--vehicle`` and ``--viscous/--inviscid`` options."""
     from ahv.forces.model import ForceModel, ForceOptions

@@ -1,5 +1,4 @@
-"""``ahv atmosphere`` and ``ahv forces``: the free stream and the forces at one state.
-"""
+"""``ahv atmosphere`` and ``ahv forces``: the free stream and the forces at one state."""
 
 from __future__ import annotations
 

@@ -1,5 +1,4 @@
-"""``ahv scenarios`` and ``ahv simulate``: closed-loop runs of built-in or user scenarios.
-"""
+"""``ahv scenarios`` and ``ahv simulate``: closed-loop runs of built-in or user scenarios."""
 
 from __future__ import annotations
 

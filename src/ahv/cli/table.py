@@ -1,5 +1,4 @@
-"""``ahv table build`` and ``ahv table info``: the 7-D force table.
-"""
+"""``ahv table build`` and ``ahv table info``: the 7-D force table."""
 
 from __future__ import annotations
 
@@ -28,7 +27,6 @@ def table_build(
         table = build_table(model, grid)
         table.save(out)
     typer.echo(json.dumps(table.info(), default=str, indent=1))
-
 
 
 def table_info(

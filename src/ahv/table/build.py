@@ -1,5 +1,4 @@
-"""Building the force table from the first-principles model: a parallel compiled loop over the nodes.
-"""
+"""Building the force table from the first-principles model: a parallel compiled loop over the nodes."""
 
 from __future__ import annotations
 
@@ -65,7 +64,6 @@ def _build_chunk(first, count, start, step, n, p, out, status):
         out[flat, 4] = n_f
         out[flat, 5] = n_a
         status[flat] = st
-
 
 
 def _provenance(model: ForceModel, grid: TableGrid, source: str) -> dict[str, str]:

@@ -1,5 +1,4 @@
-"""The per-user cache of force tables, keyed by vehicle, options, grid, schema and version.
-"""
+"""The per-user cache of force tables, keyed by vehicle, options, grid, schema and version."""
 
 from __future__ import annotations
 
@@ -24,7 +23,6 @@ from ahv.table.schema import load_table
 
 class TableCacheWarning(UserWarning):
     """A cached force-table file was unreadable or stale and is being rebuilt."""
-
 
 
 def table_cache_key(model: ForceModel, grid: str | TableGrid = "default") -> str:

@@ -1,5 +1,4 @@
-"""The :class:`ForceTable` object: node data, lookup with named errors, export and atomic save.
-"""
+"""The :class:`ForceTable` object: node data, lookup with named errors, export and atomic save."""
 
 from __future__ import annotations
 
@@ -49,6 +48,7 @@ DEFAULT_SOURCE = "ahv first-principles model"
 """``source`` attribute of tables built by :func:`build_table`."""
 _ENCODING = {"zlib": True, "complevel": 1, "shuffle": True}
 """netCDF4 encoding of each data variable (standard filters; readable by any netCDF4 / HDF5 tool)."""
+
 
 class ForceTable:
     """A 7-D force table: uniform axes, node data ``(n_nodes, 6)`` C-contiguous float64, node status, attrs.

@@ -1,5 +1,4 @@
-"""Axes, outputs and uniform grids of the 7-D force table (the axis and output tables of :mod:`ahv.table`).
-"""
+"""Axes, outputs and uniform grids of the 7-D force table (the axis and output tables of :mod:`ahv.table`)."""
 
 from __future__ import annotations
 
@@ -51,7 +50,6 @@ EDGE_TOL = 1e-9
 N_AXES = 7
 N_OUT = 6
 N_CORNERS = 1 << N_AXES
-
 
 
 @dataclass(frozen=True)
@@ -243,7 +241,6 @@ def resolve_grid(grid: str | TableGrid) -> TableGrid:
     if isinstance(grid, str):
         return TableGrid.builtin(grid)
     raise ConfigError(f"grid must be a TableGrid or a built-in name ({', '.join(GRIDS)}), got {grid!r}")
-
 
 
 def policy_flag(policy: str) -> int:

@@ -1,5 +1,4 @@
-"""Reading and validating force-table files (the file schema of :mod:`ahv.table`).
-"""
+"""Reading and validating force-table files (the file schema of :mod:`ahv.table`)."""
 
 from __future__ import annotations
 
