@@ -82,12 +82,13 @@ def _design_four_direct(n, p):
 
 
 @numba.njit
-def _lookup(n, start, step, nn, data):
+def _lookup(n, start, step, nn, data, choke):
     acc = 0.0
     bad = 0
     for i in range(n):
         h, v, alpha, eta_f, eta_a, delta_e, phi = _state(i)
-        r = table_lookup_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, start, step, nn, data, POLICY_ERROR)
+        state = (h, v, alpha, eta_f, eta_a, delta_e, phi)
+        r = table_lookup_kernel(*state, start, step, nn, data, choke, POLICY_ERROR)
         acc += r[0] + r[3]
         bad += r[6] != 0
     return acc, bad

@@ -421,8 +421,8 @@ def test_kernel_callable_from_compiled_code_with_default_policy(coarse):
     import numba
 
     @numba.njit
-    def total(h, v, start, step, n, data):
-        return table_lookup_kernel(h, v, 0.05, 6.0, 2.0, 0.2, 0.2, start, step, n, data)
+    def total(h, v, start, step, n, data, choke):
+        return table_lookup_kernel(h, v, 0.05, 6.0, 2.0, 0.2, 0.2, start, step, n, data, choke)
 
     v = 8.0 * us1976_kernel(26_000.0)[3]
     assert total(26_000.0, v, *coarse.kernel_arrays) == table_lookup_kernel(

@@ -69,7 +69,7 @@ def _guard(value, floor):
 
 @kernel
 def controller_kernel(
-    x, xa, c, v_c, v_c_dot, a_c, a_c_dot, first, cp, fp, dpd, ts, tst, tn, td, cdot, cmd, diag, work
+    x, xa, c, v_c, v_c_dot, a_c, a_c_dot, first, cp, fp, dpd, ts, tst, tn, td, tc, cdot, cmd, diag, work
 ):  # fmt: skip
     """One sample of the Section 4 controller.
 
@@ -89,7 +89,7 @@ def controller_kernel(
         Controller parameters (:class:`CP`).
     fp, dpd : ndarray
         Force parameters and the *design-model* dynamics parameters (rigid, nominal).
-    ts, tst, tn, td : ndarray
+    ts, tst, tn, td, tc : ndarray
         Force-table arrays (empty with the direct source).
     cdot : ndarray (7,)
         Receives the controller-state derivatives.
@@ -108,7 +108,8 @@ def controller_kernel(
     v, alpha, q, h, theta = x[S.V], x[S.ALPHA], x[S.Q], x[S.H], x[S.THETA]
     de = _guard(xa[0], cp[CP.DE_SECANT_MIN])
     ph = _guard(xa[2], cp[CP.PHI_SECANT_MIN])
-    st = design_forces_at(x, de, ph, fp, dpd, ts, tst, tn, td, work)  # rows (de,ph), (0,ph), (de,0), (0,0)
+    # rows (de, ph), (0, ph), (de, 0), (0, 0)
+    st = design_forces_at(x, de, ph, fp, dpd, ts, tst, tn, td, tc, work)
     if st != OK:
         return st
     m, iy, g = dpd[DP.M], dpd[DP.IY], dpd[DP.G]

@@ -79,7 +79,7 @@ class DynamicModel:
         if table is not None:
             self.tab = table.kernel_arrays
         else:
-            self.tab = (_EMPTY_F, _EMPTY_F, _EMPTY_I, np.empty((0, 6)))
+            self.tab = (_EMPTY_F, _EMPTY_F, _EMPTY_I, np.empty((0, 6)), _EMPTY_F)
         self.state_names = MODEL_STATES[self.model]
         self.input_names = INPUT_NAMES
 

@@ -88,7 +88,7 @@ N_DP = len(DP)
 
 
 @kernel(inline=True)
-def forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, diag, cache=None):
+def forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, tab_choke, diag, cache=None):
     """(L, D, M_y, T, N_f, N_a, status) at state ``x`` and input ``u``, scaled by the Eq. (59) factors.
 
     ``diag``: receives the direct force model's diagnostics (length ``N_DIAG``), or length 0 to skip them
@@ -98,7 +98,7 @@ def forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, diag, cache=No
     if dp[DP.FORCE_SOURCE] > 0.5:
         lift, drag, mom, thrust, n_f, n_a, st = table_lookup_kernel(
             x[S.H], x[S.V], x[S.ALPHA], x[S.ETA_F], x[S.ETA_A], u[0], u[1],
-            tab_start, tab_step, tab_n, tab_data, int(dp[DP.TABLE_POLICY]), cache,
+            tab_start, tab_step, tab_n, tab_data, tab_choke, int(dp[DP.TABLE_POLICY]), cache,
         )  # fmt: skip
     else:
         lift, drag, mom, thrust, n_f, n_a, st = forces_rates_kernel(
@@ -113,7 +113,7 @@ def forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, diag, cache=No
 
 
 @kernel
-def design_forces_at(x, delta_e, phi, fp, dp, tab_start, tab_step, tab_n, tab_data, out):
+def design_forces_at(x, delta_e, phi, fp, dp, tab_start, tab_step, tab_n, tab_data, tab_choke, out):
     """Rigid design-model forces at eta = 0 for the four inputs of the paper's Eq. (43).
 
     Writes rows (delta_e, phi), (0, phi), (delta_e, 0), (0, 0) of (L, D, M_y, T) into ``out`` (4, 4),
@@ -123,7 +123,7 @@ def design_forces_at(x, delta_e, phi, fp, dp, tab_start, tab_step, tab_n, tab_da
     """
     if dp[DP.FORCE_SOURCE] > 0.5:
         st = design_lookup_kernel(
-            x[S.H], x[S.V], x[S.ALPHA], delta_e, phi, tab_start, tab_step, tab_n, tab_data,
+            x[S.H], x[S.V], x[S.ALPHA], delta_e, phi, tab_start, tab_step, tab_n, tab_data, tab_choke,
             int(dp[DP.TABLE_POLICY]), out,
         )  # fmt: skip
         if st != OK:
@@ -165,7 +165,7 @@ def _solve_strong(m, iy_eta, lam, lf, la, pf, pa, r0, r1, r2, r3, r4):
 
 
 @kernel(inline=True)
-def rhs_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out, cache=None):
+def rhs_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, tab_choke, out, cache=None):
     """State derivative of the rigid (0), weak (1) or strong (2) model; writes ``out``, returns a status.
 
     Parameters
@@ -180,7 +180,7 @@ def rhs_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out, c
         Force-model parameters (:func:`ahv.forces.model.pack_parameters`).
     dp : ndarray
         Dynamics parameters (layout :class:`DP`, from :func:`pack_dynamics`).
-    tab_start, tab_step, tab_n, tab_data : ndarray
+    tab_start, tab_step, tab_n, tab_data, tab_choke : ndarray
         Force-table axes and data (empty arrays with the direct force source).
     out : ndarray (9,)
         Receives dx/dt.
@@ -198,7 +198,7 @@ def rhs_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out, c
         if not math.isfinite(x[i]):
             return NONFINITE
     lift, drag, mom, thrust, n_f, n_a, st = forces_at(  # out[:0]: an empty diag view, no allocation
-        x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, out[:0], cache
+        x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, tab_choke, out[:0], cache
     )
     if st != OK:
         return st

@@ -77,7 +77,7 @@ def command_at(t, base, profile):
 
 
 @kernel(inline=True)
-def _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, dz, u, cache=None):
+def _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, tc, dz, u, cache=None):
     """dz/dt of plant + actuators for held actuator commands ``cmd``; returns the plant status.
 
     ``u`` (2,): scratch for the plant input; ``cache``: an optional table corner cache. The plant reads
@@ -85,7 +85,7 @@ def _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, dz, u, cach
     """
     u[0] = z[N_STATES]
     u[1] = z[N_STATES + 2]
-    st = rhs_kernel(model, z, u, fp, dp, ts, tst, tn, td, dz, cache)
+    st = rhs_kernel(model, z, u, fp, dp, ts, tst, tn, td, tc, dz, cache)
     if st != OK:
         return st
     if dist[0] > 0.5:  # paper Eq. (57)-(58): additive on alpha-dot [rad/s] and q-dot [rad/s^2]
@@ -96,7 +96,7 @@ def _derivative(model, z, cmd, t, fp, dp, ap, dist, ts, tst, tn, td, dz, u, cach
 
 
 @kernel
-def rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, acc, k, zt, u, cache=None):
+def rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, tc, acc, k, zt, u, cache=None):
     """One classical RK4 step of plant + actuators with the actuator commands ``cmd`` held; updates ``z``.
 
     ``acc``, ``k`` and ``zt`` are work arrays of length N_Z, ``u`` a (2,) scratch array, ``cache`` an
@@ -110,7 +110,7 @@ def rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, acc, k, zt
         acc[i] = 0.0
     for stage in range(4):
         tk = t if stage == 0 else (t + dt if stage == 3 else t + 0.5 * dt)
-        st = _derivative(model, zt, cmd, tk, fp, dp, ap, dist, ts, tst, tn, td, k, u, cache)
+        st = _derivative(model, zt, cmd, tk, fp, dp, ap, dist, ts, tst, tn, td, tc, k, u, cache)
         if st != OK:
             return st
         weight = 1.0 if stage == 0 or stage == 3 else 2.0
@@ -126,7 +126,7 @@ def rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, acc, k, zt
 @kernel(allocates=True)  # it allocates the work arrays every per-step kernel takes
 def run_kernel(
     model, z0, c0, n_steps, dt, save_every, v_base, v_profile, a_base, a_profile, tau_pre,
-    cp, fp, dp, dpd, ap, dist, ts, tst, tn, td, dts, dtst, dtn, dtd, out,
+    cp, fp, dp, dpd, ap, dist, ts, tst, tn, td, tc, dts, dtst, dtn, dtd, dtc, out,
 ):  # fmt: skip
     """Integrate the closed loop for ``n_steps`` steps of ``dt``; write rows of :data:`CHANNELS` into ``out``.
 
@@ -153,9 +153,9 @@ def run_kernel(
     dist : ndarray (7,)
         (enabled, alpha amplitude [rad/s], alpha omega [rad/s], q amplitude [rad/s^2], q omega [rad/s],
         alpha phase [rad], q phase [rad]).
-    ts, tst, tn, td : ndarray
+    ts, tst, tn, td, tc : ndarray
         The plant's force-table arrays (empty for the direct source).
-    dts, dtst, dtn, dtd : ndarray
+    dts, dtst, dtn, dtd, dtc : ndarray
         The design model's force-table arrays: the plant table's eta = 0 slice
         (:meth:`ahv.table.ForceTable.rigid_slice`; 32 instead of 128 corners per lookup), or empty.
     out : ndarray (n_rows, N_CHANNELS)
@@ -210,14 +210,14 @@ def run_kernel(
         ):
             return rows, DIVERGED, step
         st = controller_kernel(z[:N_STATES], z[N_STATES:], c, vf, vf_dot, af, af_dot, step == 0, cp, fp, dpd,
-                               dts, dtst, dtn, dtd, cdot, cmd, diag, cwork)  # fmt: skip
+                               dts, dtst, dtn, dtd, dtc, cdot, cmd, diag, cwork)  # fmt: skip
         if st != OK:
             return rows, st, step
         if step % save_every == 0:
             u[0] = z[N_STATES]
             u[1] = z[N_STATES + 2]
             lift, drag, mom, thrust, _, _, st = forces_at(
-                z[:N_STATES], u, fp, dp, ts, tst, tn, td, no_diag, cache
+                z[:N_STATES], u, fp, dp, ts, tst, tn, td, tc, no_diag, cache
             )
             if st != OK:
                 return rows, st, step
@@ -235,7 +235,7 @@ def run_kernel(
             rows += 1
         if step == n_steps:
             break
-        st = rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, k1, k2, zt, u, cache)
+        st = rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, tc, k1, k2, zt, u, cache)
         if st != OK:
             return rows, st, step
         # project the actuator positions onto their limits (RK4 can step a hair past a stop)

@@ -99,7 +99,8 @@ class ForceTable:
         self.start = np.array(grid.start, dtype=np.float64)
         self.step = np.array(grid.step, dtype=np.float64)
         self.n = np.array(grid.n, dtype=np.int64)
-        for arr in (self.data, self.status, self.start, self.step, self.n):
+        self.choke = np.empty(0)  # Phi_choke at the (h, M, alpha, eta_f) nodes; empty: from the NaN nodes
+        for arr in (self.data, self.status, self.start, self.step, self.n, self.choke):
             arr.setflags(write=False)
 
     axis_names = AXIS_NAMES
@@ -130,9 +131,9 @@ class ForceTable:
         return sliced
 
     @property
-    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``(start, step, n, data)``: the arguments of :func:`table_lookup_kernel` after the state."""
-        return self.start, self.step, self.n, self.data
+    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(start, step, n, data, choke)``: the arguments of :func:`table_lookup_kernel` after the state."""
+        return self.start, self.step, self.n, self.data, self.choke
 
     def lookup(
         self,
@@ -180,7 +181,7 @@ class ForceTable:
         flag = policy_flag(policy)
         state = (altitude_m, velocity_m_s, alpha, eta_f, eta_a, delta_e, phi)
         args = tuple(float(x) for x in state)
-        *out, status = table_lookup_kernel(*args, self.start, self.step, self.n, self.data, flag)
+        *out, status = table_lookup_kernel(*args, *self.kernel_arrays, flag)
         if status != OK:
             self._raise(status, args, flag)
         return Forces(*out)

@@ -129,7 +129,7 @@ def locate_state(h, v, alpha, eta_f, eta_a, start, step, n, policy):
 # interpolation sums may contract FMAs (ahv._jit).
 @kernel(contract=True)
 def table_lookup_kernel(
-    h, v, alpha, eta_f, eta_a, delta_e, phi, start, step, n, data, policy=POLICY_ERROR, cache=None
+    h, v, alpha, eta_f, eta_a, delta_e, phi, start, step, n, data, choke, policy=POLICY_ERROR, cache=None
 ):  # fmt: skip
     """Multilinear lookup of the six forces at one state (compiled; never raises).
 
@@ -151,6 +151,9 @@ def table_lookup_kernel(
         Nodes per axis.
     data : ndarray of float64, shape (prod(n), 6), C-contiguous
         Node values, flat index in C order of the axes.
+    choke : ndarray of float64, shape (n[0] n[1] n[2] n[3],) or (0,)
+        The thermal-choking limit Phi_choke at the (altitude, Mach, alpha, eta_f) nodes, C order; empty for a
+        table without it (schema 1: choking read from the NaN nodes).
     policy : int
         :data:`POLICY_ERROR` (default) or :data:`POLICY_CLIP`.
     cache : ndarray of float64, shape (CORNER_CACHE_SIZE,), optional
@@ -246,7 +249,7 @@ def _cached_corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n
 
 
 @kernel
-def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, policy, out):
+def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, choke, policy, out):
     """Lift, drag, moment and thrust at eta_f = eta_a = 0 for four inputs, sharing one locate.
 
     The controller's rigid design model (paper Section 4) needs the forces at (delta_e, phi), (0, phi),
@@ -259,7 +262,7 @@ def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, policy
     ----------
     h, v, alpha, delta_e, phi : float
         As :func:`table_lookup_kernel`.
-    start, step, n, data, policy
+    start, step, n, data, choke, policy
         As :func:`table_lookup_kernel`.
     out : ndarray (4, 4)
         Receives rows (delta_e, phi), (0, phi), (delta_e, 0), (0, 0) of (lift, drag, moment, thrust).
