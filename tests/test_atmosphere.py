@@ -8,6 +8,7 @@ import pytest
 
 from ahv.atmosphere import Z_MAX_M, Z_MIN_M, speed_of_sound_kernel, us1976, us1976_kernel
 from ahv.errors import EnvelopeError, NonFiniteInputError
+from compare import assert_ulp
 
 # U.S. Standard Atmosphere 1976 (NOAA-S/T 76-1562), Table I, geometric altitude: T [K], p [Pa], rho [kg/m^3],
 # as printed (5 significant figures). 0.5/1/10/77/86 km as also quoted from the report by poliastro's
@@ -71,14 +72,15 @@ def test_ideal_gas_and_sound_speed_consistency():
     np.testing.assert_allclose(s.speed_of_sound**2, 1.4 * s.pressure / s.density, rtol=1e-13)
 
 
-def test_array_shape_and_kernel_path_agree_exactly():
+def test_array_shape_and_kernel_path_agree():
     z = np.array([[0.0, 12_345.6], [26_000.0, 85_999.0]])
     s = us1976(z)
     assert s.pressure.shape == (2, 2)
     for idx in np.ndindex(z.shape):
         k = us1976_kernel(z[idx])
         assert k[-1] == 0
-        assert (s.temperature[idx], s.pressure[idx], s.density[idx], s.speed_of_sound[idx]) == k[:4]
+        # the array loop inlines the kernel: a separate compilation, so within ulps (tests/compare.py)
+        assert_ulp((s.temperature[idx], s.pressure[idx], s.density[idx], s.speed_of_sound[idx]), k[:4])
     assert isinstance(us1976(1000.0).pressure, float)
 
 
@@ -104,11 +106,12 @@ def test_non_finite_raises_naming_the_element():
 
 
 def test_speed_of_sound_kernel_is_the_us1976_value():
-    """The table's Mach conversion (speed of sound only) must equal the full kernel's a bit for bit, and the
-    speed of sound in the ambiance package (an independent US-1976 implementation)."""
+    """The table's Mach conversion (speed of sound only) must equal the full kernel's (the same operations;
+    within ulps, as separately compiled kernels), and the speed of sound in the ambiance package (an
+    independent US-1976 implementation)."""
     z = np.linspace(Z_MIN_M, Z_MAX_M, 1733)
     a = np.array([speed_of_sound_kernel(float(x)) for x in z])
-    assert np.array_equal(a, np.array([us1976_kernel(float(x))[3] for x in z]))
+    assert_ulp(a, np.array([us1976_kernel(float(x))[3] for x in z]))
     low = z <= 81_000.0  # ambiance's range ends at 81 km
     np.testing.assert_allclose(a[low], ambiance.Atmosphere(z[low]).speed_of_sound, rtol=1e-6)
     for bad in (Z_MIN_M - 1.0, Z_MAX_M + 1.0, float("nan"), float("inf")):

@@ -15,6 +15,7 @@ from ahv.forces.geometry import vehicle_geometry
 from ahv.forces.model import ForceModel, ForceOptions, forces_kernel
 from ahv.forces.structure import beam_modes
 from ahv.vehicle import Vehicle
+from compare import assert_ulp
 
 D2R = math.pi / 180.0
 A26 = us1976(26_000.0).speed_of_sound
@@ -157,10 +158,10 @@ def test_viscous_option_adds_drag_only(model):
     assert b.drag - a.drag == pytest.approx(b.diagnostics["VISCOUS_DRAG"], rel=0.05)
 
 
-def test_kernel_and_wrapper_agree_exactly(model):
+def test_kernel_and_wrapper_agree(model):
     out = forces_kernel(*RIGID_TRIM, model.params, np.empty(0))
     f = model.evaluate(*RIGID_TRIM)
-    assert out[:6] == (f.lift, f.drag, f.moment, f.thrust, f.N_f, f.N_a)
+    assert_ulp(out[:6], (f.lift, f.drag, f.moment, f.thrust, f.N_f, f.N_a))
     assert out[6] == 0
 
 

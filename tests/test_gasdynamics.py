@@ -34,6 +34,7 @@ from ahv.errors import (
     NonFiniteInputError,
     ThermalChokingError,
 )
+from compare import assert_ulp
 
 DPS = 40
 G = 1.4
@@ -324,12 +325,12 @@ def test_static_oblique_shock_is_the_full_kernel_without_p0_and_beta():
             full = gd.oblique_shock_kernel(m, theta, G)
             tb, pr, rr, tr, m2, status = gd.oblique_shock_static_kernel(m, theta, G)
             assert status == full[-1]
-            np.testing.assert_equal((pr, rr, tr, m2), full[1:5], f"M={m} theta={theta}")
+            assert_ulp((pr, rr, tr, m2), full[1:5], err_msg=f"M={m} theta={theta}")
             if status == errors.OK:
                 assert math.atan(tb) == pytest.approx(full[0], rel=1e-15, abs=0.0)
 
 
-def test_expansion_from_a_shared_nu_is_the_expansion_kernel_bit_for_bit():
+def test_expansion_from_a_shared_nu_is_the_expansion_kernel():
     # The force model computes nu(M1) once per upstream state and passes it to its turns.
     numax = gd.max_prandtl_meyer()
     for m in (1.0, 1 + 1e-6, 1.2, 2.0, 5.0, 8.0, 20.0):
@@ -337,7 +338,9 @@ def test_expansion_from_a_shared_nu_is_the_expansion_kernel_bit_for_bit():
         assert status == errors.OK
         for d in (0.0, 1e-8, 1e-3, 0.05, 0.5 * (numax - nu1), numax - nu1, 1.0):
             got = gd.prandtl_meyer_expansion_from_nu_kernel(m, nu1, d, G)
-            np.testing.assert_equal(got, gd.prandtl_meyer_expansion_kernel(m, d, G), f"M1={m} dtheta={d}")
+            want = gd.prandtl_meyer_expansion_kernel(m, d, G)
+            assert got[-1] == want[-1]
+            assert_ulp(got[:-1], want[:-1], err_msg=f"M1={m} dtheta={d}")
     for bad in ((0.5, 0.0, 0.1), (2.0, 0.4, -0.1), (math.nan, 0.4, 0.1), (2.0, 0.4, math.inf)):
         got = gd.prandtl_meyer_expansion_from_nu_kernel(*bad, G)
         assert got[-1] == gd.prandtl_meyer_expansion_kernel(bad[0], bad[2], G)[-1] != errors.OK
@@ -617,13 +620,14 @@ KERNEL_CASES = [
 
 @pytest.mark.parametrize(("kernel", "public", "args"), KERNEL_CASES, ids=lambda x: getattr(x, "__name__", ""))
 def test_vectorised_equals_kernel(kernel, public, args):
-    # Oracle: the numba kernel called directly from Python; the array loop must give identical bits.
+    # Oracle: the numba kernel called directly from Python; the array loop (a separate compilation that
+    # inlines it) must agree within ulps.
     out = public(*args)
     cols = out if isinstance(out, tuple) else (out,)
     for i in range(args[0].size):
         res = kernel(*(float(a[i]) for a in args), G)
         assert res[-1] == 0
-        assert tuple(float(c[i]) for c in cols) == tuple(res[:-1])
+        assert_ulp(tuple(float(c[i]) for c in cols), res[:-1])
     scalar = public(*(float(a[1]) for a in args))  # scalar input gives floats
     assert all(type(v) is float for v in (scalar if isinstance(scalar, tuple) else (scalar,)))
 
@@ -632,11 +636,11 @@ def test_vectorised_equals_kernel(kernel, public, args):
 def test_vectorised_equals_kernel_inverses(supersonic):
     r = np.array([1.0, 1.001, 2.0, 6.35, 1e3])
     got = gd.mach_from_area_ratio(r, supersonic)
-    assert [gd.mach_from_area_ratio_kernel(float(x), supersonic, G)[0] for x in r] == list(got)
+    assert_ulp([gd.mach_from_area_ratio_kernel(float(x), supersonic, G)[0] for x in r], got)
     t = np.array([1.0, 0.999, 0.8, 0.6, 0.5])
     got = gd.mach_from_rayleigh_total_temperature_ratio(t, supersonic)
     kern = gd.mach_from_rayleigh_total_temperature_ratio_kernel
-    assert [kern(float(x), supersonic, G)[0] for x in t] == list(got)
+    assert_ulp([kern(float(x), supersonic, G)[0] for x in t], got)
     assert gd.mach_from_area_ratio(r.reshape(5, 1), supersonic).shape == (5, 1)
 
 

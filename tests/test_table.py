@@ -48,6 +48,7 @@ from ahv.table import (
 )
 from ahv.units import DEG
 from ahv.vehicle import Vehicle
+from compare import assert_ulp
 
 MODEL = ForceModel()
 # near-trim box (paper Table 1, M8 / 26 km flexible trim: alpha 2.967 deg, delta_e 10.946 deg, phi 0.2935,
@@ -120,8 +121,8 @@ def test_nodes_equal_direct_model(coarse):
         idx = np.unravel_index(flat, coarse.grid.shape)
         coords = np.array([coarse.grid.nodes(a)[i] for a, i in zip(AXIS_NAMES, idx, strict=True)])
         direct = dataclasses.astuple(MODEL.evaluate(*_state(coords)))[:6]
-        np.testing.assert_array_equal(coarse.data[flat], direct)  # same float operations as the build
-        np.testing.assert_array_equal(dataclasses.astuple(coarse.lookup(*_state(coords)))[:6], direct)
+        assert_ulp(coarse.data[flat], direct)  # the same operations, compiled inside the parallel build loop
+        assert_ulp(dataclasses.astuple(coarse.lookup(*_state(coords)))[:6], direct)
 
 
 # --- RegularGridInterpolator oracle ------------------------------------------------------------------
@@ -425,9 +426,10 @@ def test_kernel_callable_from_compiled_code_with_default_policy(coarse):
         return table_lookup_kernel(h, v, 0.05, 6.0, 2.0, 0.2, 0.2, start, step, n, data, choke)
 
     v = 8.0 * us1976_kernel(26_000.0)[3]
-    assert total(26_000.0, v, *coarse.kernel_arrays) == table_lookup_kernel(
-        26_000.0, v, 0.05, 6.0, 2.0, 0.2, 0.2, *coarse.kernel_arrays, POLICY_ERROR
-    )
+    from_compiled = total(26_000.0, v, *coarse.kernel_arrays)
+    direct = table_lookup_kernel(26_000.0, v, 0.05, 6.0, 2.0, 0.2, 0.2, *coarse.kernel_arrays, POLICY_ERROR)
+    assert from_compiled[6] == direct[6] == OK
+    assert_ulp(from_compiled[:6], direct[:6])  # compiled inside `total`: within ulps
 
 
 def test_rigid_slice_equals_the_full_table_at_eta_zero(near_trim):

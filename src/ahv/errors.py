@@ -55,6 +55,10 @@ class NonFiniteInputError(InputError):
     """An input was NaN or infinite."""
 
 
+class OutputPathError(InputError):
+    """An output file or directory that cannot be created or written (the path and the reason are named)."""
+
+
 class EnvelopeError(InputError):
     """An input outside the valid range of a relation or model (altitude, Mach, ratio, table axis)."""
 

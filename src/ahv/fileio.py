@@ -1,4 +1,5 @@
-"""Atomic file writes: a crash or an interrupt never leaves a half-written output file."""
+"""Output files: writable directories checked with a clear error, and atomic writes (a crash or an interrupt
+never leaves a half-written output file)."""
 
 from __future__ import annotations
 
@@ -6,6 +7,29 @@ import os
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+
+from ahv.errors import OutputPathError
+
+
+def ensure_dir(directory: str | os.PathLike[str], what: str = "output directory") -> Path:
+    """Create ``directory`` (and its parents) if needed and check that files can be written in it.
+
+    Raises
+    ------
+    OutputPathError
+        When it cannot be created or is not writable; the message names the path and the reason, e.g.
+        ``cannot use /proc/x as the output directory: No such file or directory``.
+    """
+    path = Path(directory)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputPathError(
+            f"cannot use {path} as the {what}: {exc.strerror or exc} (give a writable directory)"
+        ) from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise OutputPathError(f"cannot use {path} as the {what}: not writable (give a writable directory)")
+    return path
 
 
 def atomic_write(path: str | os.PathLike[str], write: Callable[[str], None], *, fsync: bool = False) -> Path:
@@ -25,10 +49,18 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[str], None], *, 
     Path
         ``path``. An existing file keeps its permission bits; a new one gets the umask's default. On any
         exception the temporary file is removed and the target is untouched.
+
+    Raises
+    ------
+    OutputPathError
+        When the directory cannot be created or written (:func:`ensure_dir`).
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    ensure_dir(path.parent, f"directory of {path.name}")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as exc:
+        raise OutputPathError(f"cannot write {path}: {exc.strerror or exc}") from None
     os.close(fd)
     try:
         write(tmp)

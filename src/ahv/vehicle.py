@@ -457,6 +457,11 @@ class Vehicle:
                 data = tomllib.load(fh)
             except tomllib.TOMLDecodeError as exc:
                 raise ConfigError(f"vehicle file {os.fspath(path)!r} is not valid TOML: {exc}") from exc
+            except UnicodeDecodeError as exc:
+                raise ConfigError(
+                    f"vehicle file {os.fspath(path)!r} is not a TOML text file (not UTF-8: {exc.reason} at "
+                    f"byte {exc.start})"
+                ) from None
         try:
             return cls.from_dict(data)
         except ConfigError as exc:

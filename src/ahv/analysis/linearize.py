@@ -24,6 +24,7 @@ import numpy as np
 from ahv.analysis.operating_point import OperatingPoint
 from ahv.dynamics.eom import INPUT_NAMES, INPUT_UNITS, N_STATES, STATE_NAMES, STATE_UNITS
 from ahv.errors import ConfigError
+from ahv.fileio import atomic_write
 
 __all__ = [
     "INPUT_STEP_SCALES",
@@ -256,6 +257,9 @@ class LinearModel:
         ------
         ConfigError
             For a suffix other than ``.mat`` or ``.npz``.
+        OutputPathError
+            When the file's directory cannot be created or written (it is created if missing; the write is
+            atomic, :func:`ahv.fileio.atomic_write`).
         """
         path = Path(path)
         suffix = path.suffix.lower()
@@ -274,19 +278,24 @@ class LinearModel:
                     mat[key] = np.array([[value]], dtype=bool)
                 else:
                     mat[key] = value
-            scipy.io.savemat(path, mat, do_compression=True, oned_as="column")
+
+            def write(tmp: str) -> None:
+                scipy.io.savemat(tmp, mat, appendmat=False, do_compression=True, oned_as="column")
+
         elif suffix == ".npz":
             npz = {
                 k: (np.array(v, dtype=str) if isinstance(v, (list, str)) else np.asarray(v))
                 for k, v in data.items()
             }
-            with open(path, "wb") as fh:
-                np.savez(fh, **npz)
+
+            def write(tmp: str) -> None:
+                with open(tmp, "wb") as fh:
+                    np.savez(fh, **npz)
         else:
             raise ConfigError(
                 f"LinearModel.save: path={str(path)!r} has suffix {path.suffix!r}; use '.mat' or '.npz'"
             )
-        return path
+        return atomic_write(path, write)
 
     @classmethod
     def load(cls, path) -> LinearModel:

@@ -25,6 +25,7 @@ from ahv.campaign.plan import CampaignPlan
 from ahv.campaign.store import JOURNAL, NETCDF, RunJournal, read_attrs, result_identity, write_results
 from ahv.campaign.worker import Fault, RunOutcome
 from ahv.errors import ConfigError
+from ahv.fileio import ensure_dir
 
 __all__ = ["CampaignResult", "ProgressReporter", "run_campaign"]
 
@@ -187,7 +188,7 @@ def run_campaign(
     if not isinstance(campaign, Campaign):
         campaign = load_campaign(campaign)
     plan = CampaignPlan.build(campaign, runs, seed)
-    out_dir = Path(out) if out is not None else Path(campaign.name)
+    out_dir = ensure_dir(Path(out) if out is not None else Path(campaign.name))
     report: ProgressReporter = progress or _Silent()
     executor = executor or ProcessPoolExecutor()
 

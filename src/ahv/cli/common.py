@@ -16,7 +16,7 @@ from typing import Annotated, Any
 
 import typer
 
-from ahv.errors import AhvError, InputError
+from ahv.errors import AhvError, ConfigError, InputError
 
 __all__ = ["JsonOption", "VehicleOption", "ViscousOption", "command", "emit", "fail", "force_model"]
 
@@ -34,10 +34,11 @@ def fail(message: str, code: int) -> None:
 
 
 def _guarded(run: Callable[[], Any]) -> Any:
-    """Run a command body: an ``AhvError`` becomes one line on stderr and exit code 2 (bad input) or 1."""
+    """Run a command body: an ``AhvError`` becomes one line on stderr and exit code 2 (bad input: an invalid
+    argument, option or file) or 1 (another failure)."""
     try:
         return run()
-    except InputError as exc:
+    except (InputError, ConfigError) as exc:
         fail(str(exc), 2)
     except (AhvError, OSError) as exc:
         fail(str(exc), 1)

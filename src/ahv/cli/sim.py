@@ -11,6 +11,7 @@ import typer
 
 from ahv.cli.common import JsonOption, command, emit
 from ahv.errors import InputError
+from ahv.fileio import ensure_dir
 
 
 def _load_scenario_arg(scenario: str):
@@ -65,6 +66,7 @@ def simulate(
         if fmt.lower() not in (*FORMATS, "nc"):
             raise InputError(f"--format={fmt!r} must be one of {', '.join(FORMATS)}")
     spec = _load_scenario_arg(scenario)  # validate before importing (and compiling) the kernel
+    ensure_dir(out)  # a bad --out fails before the run, not after it
 
     from ahv.sim.simulate import simulate as run_scenario
 

@@ -9,6 +9,7 @@ from typing import Annotated
 import typer
 
 from ahv.cli.common import VehicleOption, ViscousOption, command, force_model
+from ahv.fileio import ensure_dir
 
 
 def table_build(
@@ -24,6 +25,7 @@ def table_build(
     if out is None:
         table = cached_table(model, grid)
     else:
+        ensure_dir(out.parent, f"directory of {out.name}")  # before the build, not after it
         table = build_table(model, grid)
         table.save(out)
     typer.echo(json.dumps(table.info(), default=str, indent=1))

@@ -26,6 +26,7 @@ from ahv.errors import (
     ThermalChokingError,
     raise_for_status,
 )
+from ahv.fileio import ensure_dir
 from ahv.forces.model import OUTPUT_NAMES, Forces
 from ahv.table.grid import (
     AXIS_NAMES,
@@ -288,7 +289,7 @@ class ForceTable:
             ``path``.
         """
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
+        ensure_dir(path.parent, f"directory of {path.name}")
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
         os.close(fd)
         try:
