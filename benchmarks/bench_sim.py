@@ -3,8 +3,10 @@
 Measured in one run: our compiled kernel with tabulated and with direct forces (warm, best of 3), and the
 same closed loop (plant + actuators + controller, the controller held over each 1 ms sample exactly as in
 the kernel) stepped by scipy's ``solve_ivp`` (RK45) between samples over the first 2 s, extrapolated.
-Also the warm start of ``ahv simulate fig3`` as a subprocess minus the kernel's own run time. Prints one
-JSON line. Targets (issue): table >= 500x real time, direct >= 100x, CLI overhead <= 2 s.
+Also a plain-Python controller (examples/pi_controller.py, sampled at 1 kHz) on fig3's commands with the
+table, and the warm start of ``ahv simulate fig3`` as a subprocess minus the kernel's own run time. Prints
+one JSON line. Targets: the paper's controller through the controller interface >= 700x real time on the
+table, >= 120x direct; a Python controller at 1 kHz >= 20x; CLI overhead <= 2 s.
 
     .venv/bin/python benchmarks/bench_sim.py
 """
@@ -20,13 +22,16 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ahv.control.ahv_loops import N_C, C, controller_kernel
+from ahv.control.ahv_loops import C
+from ahv.control.compiled import controller_step
+from ahv.control.interface import N_R, N_Y, R, Y
+from ahv.control.ptsmc import KIND, PaperController
 from ahv.dynamics import DynamicModel
 from ahv.dynamics.actuators import ActuatorParams
 from ahv.forces.model import ForceModel
 from ahv.sim.closed_loop import N_Z, _derivative
 from ahv.sim.scenario import load_scenario
-from ahv.sim.simulate import controller_parameters, simulate
+from ahv.sim.simulate import simulate
 from ahv.table import cached_table
 from ahv.units import DEG
 
@@ -47,25 +52,34 @@ def solve_ivp_rate(scenario, segment_s: float = 2.0) -> float:
     plant = DynamicModel(scenario.model, fm)
     design = DynamicModel("rigid", fm)
     ap = ActuatorParams().to_array()
-    cp = controller_parameters(scenario.controller)
+    ctrl = PaperController(scenario.controller)
+    cp, c = ctrl.parameters(), ctrl.initial_state()
     trim = r0.info["trim"]
     z = np.zeros(N_Z)
     for i, name in enumerate(("V", "alpha", "q", "h", "theta", "eta_f", "eta_f_dot", "eta_a", "eta_a_dot")):
         z[i] = r0[name][0]
     z[9], z[11] = trim["delta_e_deg"] * DEG, trim["phi"]
-    c = np.zeros(N_C)
-    cdot, cmd, diag = np.zeros(N_C), np.zeros(2), np.zeros(8)
+    cdot, cmd, diag = np.zeros(c.size), np.zeros(2), np.zeros(len(ctrl.channels))
     dist = np.zeros(7)
-    v_c, a_c = trim["velocity_m_s"] + 50.0, (trim["alpha_deg"] + 1.0) * DEG
+    r = np.zeros(N_R)
+    r[R.V], r[R.ALPHA] = trim["velocity_m_s"] + 50.0, (trim["alpha_deg"] + 1.0) * DEG
+    y = np.full(N_Y, np.nan)
     dt = scenario.dt_s
+    work = np.empty((4, 4))
+
+    def measure(z):
+        y[:5] = z[:5]
+        y[Y.GAMMA], y[Y.DELTA_E], y[Y.PHI], y[Y.PHI_MAX] = z[4] - z[1], z[9], z[11], 0.55
+        return y
+
     # warm: the Python-called specialisations of both kernels compile (or load) outside the timing
-    controller_kernel(z[:9], z[9:], c.copy(), v_c, 0.0, a_c, 0.0, True, cp, fm.params, design.dp, *design.tab,
-                      cdot, cmd, diag, np.empty((4, 4)))  # fmt: skip
+    controller_step(KIND, 0.0, measure(z), r, True, cp, c.copy(), cdot, cmd, diag, fm.params, design.dp,
+                    *design.tab, work)  # fmt: skip
     _derivative(2, z, cmd.copy(), 0.0, fm.params, plant.dp, ap, dist, *plant.tab, np.empty(N_Z), np.empty(2))
     t0 = time.perf_counter()
     for k in range(int(segment_s / dt)):
-        controller_kernel(z[:9], z[9:], c, v_c, 0.0, a_c, 0.0, k == 0, cp, fm.params, design.dp, *design.tab,
-                          cdot, cmd, diag, np.empty((4, 4)))  # fmt: skip
+        controller_step(KIND, k * dt, measure(z), r, k == 0, cp, c, cdot, cmd, diag, fm.params, design.dp,
+                        *design.tab, work)  # fmt: skip
         c += dt * cdot
         held = cmd.copy()
 
@@ -77,6 +91,18 @@ def solve_ivp_rate(scenario, segment_s: float = 2.0) -> float:
         z = solve_ivp(f, (k * dt, (k + 1) * dt), z, method="RK45", rtol=1e-8, atol=1e-10).y[:, -1]
     assert np.isfinite(z).all() and c[C.Q_CMD] == c[C.Q_CMD]
     return segment_s / (time.perf_counter() - t0)
+
+
+def python_controller_rate(table, repeat: int = 3) -> float:
+    """fig3's commands flown by the PI example (a plain-Python controller at 1 kHz), table forces."""
+    from pathlib import Path
+
+    from ahv.sim.scenario import load_scenario as load
+
+    scenario = load(Path(__file__).resolve().parents[1] / "examples" / "fig3-pi.toml")
+    simulate(scenario.model_copy(update={"duration_s": 1.0}), table=table)  # warm
+    best = min(simulate(scenario, table=table).info["wall_time_s"] for _ in range(repeat))
+    return scenario.duration_s / best
 
 
 def cli_overhead(kernel_s: float) -> float:
@@ -95,13 +121,20 @@ def main() -> dict:
     direct = fig3.model_copy(update={"force_source": "direct"})
     direct_rate, _ = kernel_rate(direct, None)
     ivp_rate = solve_ivp_rate(direct)
+    py_rate = python_controller_rate(table)
     result = {
         "table_x_real_time": round(table_rate, 1),
         "direct_x_real_time": round(direct_rate, 1),
         "solve_ivp_x_real_time": round(ivp_rate, 3),
         "ratio_direct_kernel_over_solve_ivp": round(direct_rate / ivp_rate, 1),
+        "python_controller_1khz_x_real_time": round(py_rate, 1),
         "cli_warm_overhead_s": round(cli_overhead(table_wall), 2),
-        "targets": {"table_x_real_time": 500, "direct_x_real_time": 100, "cli_warm_overhead_s": 2.0},
+        "targets": {
+            "table_x_real_time": 700,
+            "direct_x_real_time": 120,
+            "python_controller_1khz_x_real_time": 20,
+            "cli_warm_overhead_s": 2.0,
+        },
     }
     print(json.dumps(result))
     return result

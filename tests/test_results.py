@@ -52,8 +52,13 @@ def assert_same(a: SimResult, b: SimResult) -> None:
 
 # --- construction -------------------------------------------------------------------------------------
 def test_channel_list_and_units_match_the_contract():
-    assert len(CHANNELS) == 29 and len(set(CHANNELS)) == 29
-    assert set(CHANNEL_UNITS) == set(CHANNELS)
+    # 23 channels of every run; the paper's controller adds its 8 (q_c ... d_hat_q), the LQR its 4
+    assert len(CHANNELS) == 23 and len(set(CHANNELS)) == 23
+    from ahv.control.lqr import LQRController
+    from ahv.control.ptsmc import PaperController
+
+    assert set(CHANNEL_UNITS) == set(CHANNELS) | set(PaperController.channels) | set(LQRController.channels)
+    assert len(PaperController.channels) == 8 and CHANNEL_UNITS["sigma_V"] == "m/s"
     units = {
         "V": "m/s",
         "alpha": "rad",

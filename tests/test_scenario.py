@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
+from ahv.control.ptsmc import PTSMCConfig
 from ahv.errors import ConfigError
 from ahv.sim.scenario import (
     GAIN_RANGES,
     Commands,
-    Controller,
     Scenario,
     list_scenarios,
     load_scenario,
@@ -163,7 +163,7 @@ def test_toml_round_trip_with_ramps_gains_and_options():
 
 
 def test_resolved_gains_apply_overrides_to_tables_3_and_4():
-    g = Controller(gains={"pitch": {"k1": 0.4}}).resolved_gains()
+    g = PTSMCConfig(gains={"pitch": {"k1": 0.4}}).resolved_gains()
     assert g["pitch"].k1 == 0.4 and g["pitch"].k2 == 0.25  # Table 4 k_q2
     assert g["alpha"].mu == 55.0 and g["velocity"].gamma2 == 0.2  # Tables 3, 4
 
@@ -212,7 +212,7 @@ def test_gains_outside_the_theory_ranges_name_the_field(tmp_path, loop, gain, va
 
 def test_gains_on_range_boundaries_that_the_theory_allows():
     g = {"alpha": {"gamma1": 1.0, "l2": 0.0, "lam": 0.0, "mu": 0.0}, "pitch": {"gamma2": 0.999, "eta": 0.001}}
-    assert Controller(gains=g).gains == g
+    assert PTSMCConfig(gains=g).gains == g
 
 
 def test_unknown_loop_or_gain_name_is_rejected(tmp_path):

@@ -248,7 +248,7 @@ def test_a_first_run_says_that_numba_is_compiling(monkeypatch, capsys):
 
     import ahv.sim.simulate as sim_mod
 
-    monkeypatch.setattr(sim_mod, "run_kernel", types.SimpleNamespace(overloads={}))  # not compiled yet
+    monkeypatch.setattr(sim_mod, "run_steps", types.SimpleNamespace(overloads={}))  # not compiled yet
     with sim_mod._compile_notice(True, delay_s=0.0):
         time.sleep(0.3)
     assert "compiling the closed-loop kernels" in capsys.readouterr().err

@@ -1,4 +1,5 @@
-"""Reading a named built-in or a user's TOML file (scenarios, campaigns), and one-line validation errors."""
+"""Reading a named built-in or a user's TOML file (scenarios, campaigns), the strict pydantic base model of
+their tables, and one-line validation errors."""
 
 from __future__ import annotations
 
@@ -8,7 +9,15 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from pydantic import BaseModel, ConfigDict
+
 from ahv.errors import ConfigError
+
+
+class StrictModel(BaseModel):
+    """Base of every validated TOML table: unknown keys rejected, immutable, no NaN or infinity."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 def read_builtin_or_file(
@@ -61,21 +70,25 @@ def builtin_files(*parts: str) -> dict[str, Path]:
     return {p.name[: -len(".toml")]: p for p in entries if p.name.endswith(".toml")}
 
 
+UNION_FIELDS = ("controller",)
+"""Fields whose value is a tagged union (the tag follows them in an error location, as after a list index)."""
+
+
 def _loc_text(loc: tuple, tags: tuple[str, ...]) -> str:
     """``field.path[i].name`` from a pydantic error location, without union-tag and union-member labels."""
     parts: list[str] = []
-    prev_index = False
+    tag_next = False  # a tagged union's tag may follow (after a list index or a union field)
     for item in loc:
         if isinstance(item, int):
             parts.append(f"[{item}]")
-            prev_index = True
+            tag_next = True
             continue
-        if prev_index and item in tags:  # discriminated-union tag, not a field
-            prev_index = False
+        if tag_next and item in tags:  # discriminated-union tag, not a field
+            tag_next = False
             continue
         if item.startswith("function-") or item in ("float", "bool"):  # union member labels
             continue
-        prev_index = False
+        tag_next = item in UNION_FIELDS
         parts.append(f".{item}" if parts else str(item))
     return "".join(parts)
 

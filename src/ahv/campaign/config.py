@@ -513,7 +513,8 @@ class Output(_Model):
     Parameters
     ----------
     channels : list of str
-        Channels of :data:`ahv.sim.results.CHANNELS` saved per run (default :data:`DEFAULT_CHANNELS`).
+        Channels saved per run (default :data:`DEFAULT_CHANNELS`): any of :data:`ahv.sim.results.CHANNELS`
+        and of the scenario's controller (checked by :meth:`Campaign.check`).
     save_rate_hz : float, optional
         Saved rate [Hz] of the trajectories; must divide the scenario's ``save_rate_hz`` (an integer
         decimation). Default: the scenario's rate decimated by the largest integer that keeps >= 10 Hz
@@ -536,11 +537,6 @@ class Output(_Model):
     @field_validator("channels", mode="after")
     @classmethod
     def _known(cls, channels: tuple[str, ...]) -> tuple[str, ...]:
-        from ahv.sim.results import CHANNELS
-
-        for name in channels:
-            if name not in CHANNELS:
-                raise ValueError(f"{name!r} is not a channel; expected some of {', '.join(CHANNELS)}")
         if len(set(channels)) != len(channels):
             raise ValueError("must not repeat a channel")
         if not channels:
@@ -717,6 +713,7 @@ class Campaign(_Model):
                     f"{where}: {d.type} support [{s_lo:g}, {s_hi:g}] leaves the field's valid range {valid}"
                 )
         if self.output.trajectories:
+            self._check_channels(base)
             rate = self.output.save_rate_hz
             if rate is not None:
                 ratio = base.save_rate_hz / rate
@@ -725,6 +722,21 @@ class Campaign(_Model):
                         f"output.save_rate_hz: {rate:g} Hz must divide the scenario's save_rate_hz = "
                         f"{base.save_rate_hz:g} Hz (an integer decimation)"
                     )
+
+    def _check_channels(self, base) -> None:
+        """Every output channel is one of every run's or of the base scenario's controller."""
+        from ahv.sim.results import CHANNELS
+        from ahv.sim.simulate import build_controller
+
+        ctrl = build_controller(base)
+        own = tuple(getattr(ctrl, "channels", ()) or ())
+        valid = CHANNELS + own
+        for name in self.output.channels:
+            if name not in valid:
+                raise ConfigError(
+                    f"output.channels: {name!r} is not a channel of this campaign's runs (controller "
+                    f"{base.controller.type!r}); expected some of {', '.join(valid)}"
+                )
 
     def decimation(self, base) -> int:
         """Integer decimation of the scenario's saved samples for the output (>= 1)."""

@@ -311,7 +311,7 @@ def write_results(
                 tv[:] = plan.time
                 tv.attrs.update({"units": "s", "long_name": "time since the start of the run"})
                 _str_var(f, "channel", ("channel",), list(channels))
-                _str_var(f, "channel_units", ("channel",), [CHANNEL_UNITS[c] for c in channels])
+                _str_var(f, "channel_units", ("channel",), [CHANNEL_UNITS.get(c, "-") for c in channels])
             _str_var(f, "metric", ("metric",), metric_names)
             _str_var(f, "metric_units", ("metric",), [METRIC_UNITS[m] for m in metric_names])
             for j, (param, is_bool) in enumerate(zip(plan.params, plan.is_bool, strict=True)):

@@ -9,9 +9,9 @@
 * control effectiveness relative to zero input (Eq. 43), on the rigid design model (Eq. 33) at eta = 0,
   nominal forces: four force evaluations per sample, at (delta_e, Phi), (0, Phi), (delta_e, 0), (0, 0).
 
-The controller sees only V, alpha, q, h, theta and the actuator positions, never eta. It is sampled: one
-evaluation per integration step, outputs held over the step, its integrator states advanced by forward Euler
-(a 1 kHz flight-control computer, choice).
+The controller measures only V, alpha, q, h, theta, gamma and the actuator positions, never eta
+(:mod:`ahv.control.interface`). It is sampled: one evaluation per integration step, outputs held over the
+step, its integrator states advanced by forward Euler (a 1 kHz flight-control computer, choice).
 
 Error units (model notes §13.8): the paper does not say whether its gains act on errors in radians or
 degrees. ``error_scale`` multiplies the alpha and pitch-rate errors (1: radians, 180/pi: degrees); the laws
@@ -24,8 +24,9 @@ import math
 from enum import IntEnum
 
 from ahv._jit import kernel
+from ahv.control.interface import R, Y
 from ahv.control.smc import surface_rate, tsmc_control
-from ahv.dynamics.eom import DP, S, design_forces_at
+from ahv.dynamics.eom import DP, design_forces_at
 from ahv.errors import NONFINITE, OK
 
 CP = IntEnum(
@@ -55,8 +56,10 @@ class C(IntEnum):
 
 
 N_C = len(C)
-CONTROLLER_DIAG = ("q_c", "sigma_V", "sigma_alpha", "sigma_q", "F_V", "G_V", "F_q", "G_q")
-"""Diagnostics written by :func:`controller_kernel`, in order."""
+CHANNELS = ("q_c", "q_cmd", "sigma_V", "sigma_alpha", "sigma_q", "l2_hat_alpha", "d_hat_alpha", "d_hat_q")
+"""Internal signals :func:`controller_kernel` saves into every result row, in order."""
+CHANNEL_UNITS = ("rad/s", "rad/s", "m/s", "rad", "rad/s", "-", "rad/s", "-")
+"""Units of :data:`CHANNELS`: SI; ``l2_hat_alpha`` and ``d_hat_q`` in the controller's error units."""
 
 
 @kernel
@@ -68,35 +71,35 @@ def _guard(value, floor):
 
 
 @kernel
-def controller_kernel(
-    x, xa, c, v_c, v_c_dot, a_c, a_c_dot, first, cp, fp, dpd, ts, tst, tn, td, tc, cdot, cmd, diag, work
-):  # fmt: skip
-    """One sample of the Section 4 controller.
+def controller_kernel(t, y, r, first, cp, c, cdot, cmd, diag, fp, dpd, ts, tst, tn, td, tc, work):
+    """One sample of the Section 4 controller (the compiled-controller signature of
+    :func:`ahv.control.compiled.controller_step`).
 
     Parameters
     ----------
-    x : ndarray (9,)
-        Plant state; only V, alpha, q, h, theta are read.
-    xa : ndarray (4,)
-        Actuator states (delta_e, delta_e', Phi, Phi').
-    c : ndarray (7,)
-        Controller states (:class:`C`); ``c[C.Q_CMD]`` is set to q_c when ``first`` (Eq. 55).
-    v_c, v_c_dot, a_c, a_c_dot : float
-        Velocity [m/s] and alpha [rad] commands and their rates.
+    t : float
+        Time [s] (unused: the laws are time-invariant).
+    y : ndarray (N_Y,)
+        Measured outputs (:class:`ahv.control.interface.Y`); V, alpha, q, h, theta, gamma and the actuator
+        positions delta_e and Phi are read, never eta.
+    r : ndarray (N_R,)
+        Commands (:class:`ahv.control.interface.R`): V_cmd [m/s], alpha_cmd [rad] and their rates are read.
     first : bool
         First sample (initialises the Eq. 55 filter).
     cp : ndarray
         Controller parameters (:class:`CP`).
-    fp, dpd : ndarray
-        Force parameters and the *design-model* dynamics parameters (rigid, nominal).
-    ts, tst, tn, td, tc : ndarray
-        Force-table arrays (empty with the direct source).
+    c : ndarray (7,)
+        Controller states (:class:`C`); ``c[C.Q_CMD]`` is set to q_c when ``first`` (Eq. 55).
     cdot : ndarray (7,)
         Receives the controller-state derivatives.
     cmd : ndarray (2,)
         Receives (delta_e_c [rad], Phi_c).
     diag : ndarray
-        Receives :data:`CONTROLLER_DIAG`.
+        Receives the saved channels :data:`CHANNELS`.
+    fp, dpd : ndarray
+        Force parameters and the *design-model* dynamics parameters (rigid, nominal).
+    ts, tst, tn, td, tc : ndarray
+        The design model's force-table arrays (empty with the direct source).
     work : ndarray (4, 4)
         Scratch for the design-model forces.
 
@@ -105,11 +108,11 @@ def controller_kernel(
     int
         ``OK``, a force-model status, or ``NONFINITE`` when a control effectiveness vanishes.
     """
-    v, alpha, q, h, theta = x[S.V], x[S.ALPHA], x[S.Q], x[S.H], x[S.THETA]
-    de = _guard(xa[0], cp[CP.DE_SECANT_MIN])
-    ph = _guard(xa[2], cp[CP.PHI_SECANT_MIN])
-    # rows (de, ph), (0, ph), (de, 0), (0, 0)
-    st = design_forces_at(x, de, ph, fp, dpd, ts, tst, tn, td, tc, work)
+    v, alpha, q, h = y[Y.V], y[Y.ALPHA], y[Y.Q], y[Y.H]
+    de = _guard(y[Y.DELTA_E], cp[CP.DE_SECANT_MIN])
+    ph = _guard(y[Y.PHI], cp[CP.PHI_SECANT_MIN])
+    # rows (de, ph), (0, ph), (de, 0), (0, 0); y has the plant state's indices for V, alpha, q, h
+    st = design_forces_at(y, de, ph, fp, dpd, ts, tst, tn, td, tc, work)
     if st != OK:
         return st
     m, iy, g = dpd[DP.M], dpd[DP.IY], dpd[DP.G]
@@ -119,14 +122,15 @@ def controller_kernel(
     gv2, gv3 = (work[2, 3] * ca - work[2, 1]) / m, (work[3, 3] * ca - work[3, 1]) / m
     gq0, gq1, gq2, gq3 = work[0, 2] / iy, work[1, 2] / iy, work[2, 2] / iy, work[3, 2] / iy
     lift1, thrust1 = work[0, 0], work[0, 3]
-    gamma = theta - alpha
+    gamma = y[Y.GAMMA]
     g_v = (gv0 - gv2) / ph  # Eq. (43), relative to zero input
-    f_v = -g * math.sin(gamma) + gv3 + (gv0 - gv1) / de * xa[0]  # F_V of Eq. (44)
+    f_v = -g * math.sin(gamma) + gv3 + (gv0 - gv1) / de * y[Y.DELTA_E]  # F_V of Eq. (44)
     g_q = (gq0 - gq1) / de
-    f_q = gq3 + (gq0 - gq2) / ph * xa[2]  # F_q of Eq. (45)
+    f_q = gq3 + (gq0 - gq2) / ph * y[Y.PHI]  # F_q of Eq. (45)
     grav = g * math.sin(gamma) if dpd[DP.ALPHA_GRAVITY_PAPER] > 0.5 else g * math.cos(gamma)
     centripetal = v * math.cos(gamma) / (dpd[DP.R_E] + h)
     f_alpha = -(lift1 + thrust1 * math.sin(alpha)) / (m * v) + grav / v - centripetal  # Eq. (35)
+    v_c, v_c_dot, a_c, a_c_dot = r[R.V], r[R.V_DOT], r[R.ALPHA], r[R.ALPHA_DOT]
 
     s = cp[CP.ERROR_SCALE]
     # alpha loop -> virtual control q_c (Eq. 36-40, or Eq. 20-21 for the UE variant)
@@ -162,6 +166,7 @@ def controller_kernel(
     cdot[C.D_HAT_ALPHA] = cp[CP.A_LAM] * sig_a if ue else 0.0  # Eq. (20) in the alpha loop
     cdot[C.D_HAT_Q] = cp[CP.Q_LAM] * sig_q  # Eq. (54)
     cdot[C.Q_CMD] = q_cmd_dot
-    diag[0], diag[1], diag[2], diag[3] = q_c, sig_v, sig_a / s, sig_q / s
-    diag[4], diag[5], diag[6], diag[7] = f_v, g_v, f_q, g_q
+    # the saved channels (CHANNELS), the states before this sample's update
+    diag[0], diag[1], diag[2], diag[3] = q_c, c[C.Q_CMD], sig_v, sig_a / s
+    diag[4], diag[5], diag[6], diag[7] = sig_q / s, c[C.L2_HAT], c[C.D_HAT_ALPHA], c[C.D_HAT_Q]
     return OK

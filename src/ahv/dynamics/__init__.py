@@ -107,3 +107,62 @@ class DynamicModel:
                 st, f"{self.kind} dynamics", {}, {c: f"at {state}, u={list(u)}" for c in range(1, 8)}
             )
         return out
+
+    def to_nlsys(self, trim=None, *, actuators: bool = False, name: str | None = None):
+        """The plant as a python-control ``NonlinearIOSystem`` (``control.nlsys``) with named signals.
+
+        Parameters
+        ----------
+        trim : OperatingPoint, optional
+            A trim of this model (:func:`ahv.analysis.trim.trim`); kept on the system as ``sys.trim`` (and,
+            with ``actuators``, the actuator states of its inputs), for ``x0``/``u0`` of the python-control
+            functions. The dynamics do not depend on it.
+        actuators : bool
+            Include the second-order, rate- and position-limited actuators of paper Eq. (5) (Table 5):
+            four more states (``delta_e``, ``delta_e_dot``, ``phi``, ``phi_dot``), and the inputs become the
+            commands ``delta_e_cmd`` [rad], ``phi_cmd`` [-].
+        name : str, optional
+            System name (default ``"ahv_<kind>"``).
+
+        Returns
+        -------
+        control.NonlinearIOSystem
+            States: this model's :attr:`state_names` (5 rigid, 9 flexible; SI, radians) [+ actuators];
+            inputs ``delta_e`` [rad], ``phi`` [-] (or the commands); outputs: the states. Works with
+            ``control.input_output_response``, ``control.find_operating_point`` (``find_eqpt``),
+            ``control.linearize`` and ``control.interconnect``. The update function raises the force model's
+            named errors (:mod:`ahv.errors`) outside the envelope.
+
+        Examples
+        --------
+        >>> sys = DynamicModel("rigid").to_nlsys()
+        >>> sys.ninputs, sys.nstates, sys.input_labels
+        (2, 5, ['delta_e', 'phi'])
+        """
+        import control
+
+        from ahv.dynamics.actuators import ACTUATOR_STATE_NAMES, ActuatorParams, actuator_rhs_kernel
+
+        names = tuple(self.state_names)
+        index = np.array([STATE_NAMES.index(s) for s in names])
+        n = len(names)
+        ap = ActuatorParams().to_array()
+
+        def update(t, x, u, params):
+            full = np.zeros(N_STATES)
+            full[index] = x[:n]
+            if not actuators:
+                return self.rhs(full, u)[index]
+            x = np.asarray(x, dtype=float)
+            dx = np.empty(n + 4)
+            dx[:n] = self.rhs(full, x[[n, n + 2]])[index]  # the plant sees the actuator positions
+            actuator_rhs_kernel(x, np.asarray(u, dtype=float), ap, dx, n)  # states and rates at x[n:n + 4]
+            return dx
+
+        states = list(names) + (list(ACTUATOR_STATE_NAMES) if actuators else [])
+        inputs = ["delta_e_cmd", "phi_cmd"] if actuators else list(INPUT_NAMES)
+        sys = control.nlsys(
+            update, None, states=states, inputs=inputs, outputs=states, name=name or f"ahv_{self.kind}"
+        )
+        sys.trim = trim
+        return sys

@@ -1,59 +1,69 @@
 """The composed closed loop: plant (rigid | weak | strong) + actuators + sampled controller, fixed-step RK4.
 
-One compiled kernel, :func:`run_kernel`, integrates
+One compiled loop, :func:`run_steps`, integrates
 
     z = [x (9 plant states), xa (4 actuator states)]
 
-by classical RK4 at step ``dt`` with the controller (:func:`ahv.control.ahv_loops.controller_kernel`)
-sampled at every step and held over it (its own states advance by forward Euler), the disturbances of
-paper Eq. (57)-(58) added to alpha-dot and q-dot, and the Eq. (59) perturbations inside the plant's
-dynamics parameters. Every ``save_every`` steps it writes one row of :data:`CHANNELS`. It stops early with a
-status on a non-finite state or when the force model or table rejects a state (envelope exit) and reports how
-many rows it wrote, so the partial result is kept.
+by classical RK4 at step ``dt`` with the actuator commands held over each step, the disturbances of paper
+Eq. (57)-(58) added to alpha-dot and q-dot, and the Eq. (59) perturbations inside the plant's dynamics
+parameters. At every controller sample it builds the measurements ``y`` and commands ``r`` of the controller
+interface (:mod:`ahv.control.interface`) and either
+
+* calls a built-in compiled controller (:func:`ahv.control.compiled.controller_step`, its ``kind`` >= 0):
+  plant and controller fused in one kernel, the controller's internal states advanced by forward Euler; or
+* returns to its caller (``kind`` = :data:`EXTERNAL`, status :data:`AWAIT`) with ``y`` and ``r`` filled, so
+  that a plain-Python controller computes the commands, and is called again with ``resume=True`` to go on to
+  the next sample.
+
+Every ``save_every`` steps it writes one row: the plant's :data:`BASE_CHANNELS`, then the controller's own
+channels (its ``diag`` values). It stops early with a status on a non-finite state, a divergence, or when the
+force model or table rejects a state (envelope exit), and reports how many rows it wrote, so the partial
+result is kept.
 
 Everything is passed as arrays and the RHS is one statically known function, so numba's cache serves every
-model and force source without recompilation (ARCHITECTURE.md §3).
-
-Everything called once per step or stage allocates nothing and compiles without numba's runtime (no
-reference counting; :mod:`ahv._jit` explains why); :func:`run_kernel` allocates the work arrays they take,
-which outlive every call.
+model, force source and built-in controller without recompilation (one kernel per process). Everything
+called once per step or stage allocates nothing and compiles without numba's runtime (:mod:`ahv._jit`); the
+caller allocates the work arrays once (:class:`Workspace`).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from ahv._jit import kernel
-from ahv.control.ahv_loops import CONTROLLER_DIAG, N_C, C, controller_kernel
+from ahv.control.compiled import controller_step
+from ahv.control.interface import N_R, N_Y, R, Y
 from ahv.dynamics.actuators import actuator_rhs_kernel
 from ahv.dynamics.eom import N_STATES, S, forces_at, rhs_kernel
 from ahv.errors import DIVERGED, NONFINITE, OK
 from ahv.table.kernels import CORNER_CACHE_SIZE
 
-CHANNELS = (
+BASE_CHANNELS = (
     "V", "alpha", "q", "h", "theta", "eta_f", "eta_f_dot", "eta_a", "eta_a_dot",
     "delta_e", "delta_e_dot", "phi", "phi_dot",
-    "V_cmd", "alpha_cmd", "q_c", "q_cmd", "delta_e_cmd", "phi_cmd",
-    "sigma_V", "sigma_alpha", "sigma_q", "l2_hat_alpha", "d_hat_alpha", "d_hat_q",
+    "V_cmd", "alpha_cmd", "h_cmd", "delta_e_cmd", "phi_cmd", "phi_limit",
     "lift", "drag", "thrust", "moment",
 )  # fmt: skip
-"""Saved channels (SI, radians), in column order."""
-CHANNEL_UNITS = (
+"""Channels every run saves (SI, radians), in column order; the controller's channels follow."""
+BASE_CHANNEL_UNITS = (
     "m/s", "rad", "rad/s", "m", "rad", "-", "1/s", "-", "1/s",
     "rad", "rad/s", "-", "1/s",
-    "m/s", "rad", "rad/s", "rad/s", "rad", "-",
-    "m/s", "rad", "rad/s", "-", "rad/s", "-",
+    "m/s", "rad", "m", "rad", "-", "-",
     "N/m", "N/m", "N/m", "N m/m",
 )  # fmt: skip
+N_BASE = len(BASE_CHANNELS)
 N_Z = N_STATES + 4
 DIVERGENCE_BOUNDS = (0.5, 8.0 * math.pi / 180.0, 1.0, 30.0)
 """A run has diverged when V leaves (1 -+ 0.5) V0, alpha leaves alpha0 +- 8 deg, |q| > 1 rad/s or |eta| > 30
 (choice: far outside any tracking transient of the paper's commands -- fig3 moves alpha by 1 deg and eta by
 ~3.5 -- and reached before a runaway pitch-up unstarts the engine)."""
-N_CHANNELS = len(CHANNELS)
-_NDIAG = len(CONTROLLER_DIAG)
+EXTERNAL = -1
+"""Controller ``kind`` of a controller outside the kernel (plain Python)."""
+AWAIT = -2
+"""Status of :func:`run_steps` stopping at a sample of an :data:`EXTERNAL` controller (not an error)."""
 
 # command profile rows: (kind 0 step / 1 ramp, t0, t1, delta)
 
@@ -123,124 +133,194 @@ def rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, tc, acc, k
     return OK
 
 
-@kernel(allocates=True)  # it allocates the work arrays every per-step kernel takes
-def run_kernel(
-    model, z0, c0, n_steps, dt, save_every, v_base, v_profile, a_base, a_profile, tau_pre,
-    cp, fp, dp, dpd, ap, dist, ts, tst, tn, td, tc, dts, dtst, dtn, dtd, dtc, out,
+@kernel(inline=True)
+def _inputs(step, dt, z, pre, decay, bases, v_prof, a_prof, h_prof, tau_pre, phi_limit, flex, y, r):
+    """Measurements ``y`` and commands ``r`` at ``step`` (the prefilter state ``pre`` advances one step)."""
+    t = step * dt
+    v_raw, v_raw_dot = command_at(t, bases[0], v_prof)
+    a_raw, a_raw_dot = command_at(t, bases[1], a_prof)
+    h_raw, h_raw_dot = command_at(t, bases[2], h_prof)
+    if tau_pre > 0.0:  # exact discretisation of y' = (r - y)/tau for r held over the step
+        if step > 0:
+            pre[0] = v_raw + (pre[0] - v_raw) * decay
+            pre[1] = a_raw + (pre[1] - a_raw) * decay
+            pre[2] = h_raw + (pre[2] - h_raw) * decay
+        r[R.V], r[R.V_DOT] = pre[0], (v_raw - pre[0]) / tau_pre
+        r[R.ALPHA], r[R.ALPHA_DOT] = pre[1], (a_raw - pre[1]) / tau_pre
+        r[R.H], r[R.H_DOT] = pre[2], (h_raw - pre[2]) / tau_pre
+    else:
+        r[R.V], r[R.V_DOT], r[R.ALPHA], r[R.ALPHA_DOT] = v_raw, v_raw_dot, a_raw, a_raw_dot
+        r[R.H], r[R.H_DOT] = h_raw, h_raw_dot
+    for i in range(5):  # V, alpha, q, h, theta: the plant-state indices
+        y[i] = z[i]
+    y[Y.GAMMA] = z[S.THETA] - z[S.ALPHA]
+    y[Y.DELTA_E] = z[N_STATES]
+    y[Y.PHI] = z[N_STATES + 2]
+    y[Y.PHI_MAX] = phi_limit
+    for i in range(4):  # the flexible states only for a controller that measures them
+        y[Y.ETA_F + i] = z[S.ETA_F + i] if flex else np.nan
+
+
+@kernel
+def run_steps(
+    model, kind, period, resume, z, c, pre, rows, step0, n_steps, dt, save_every, z_init,
+    bases, v_prof, a_prof, h_prof, tau_pre,
+    cp, fp, dp, dpd, ap, dist, flex,
+    ts, tst, tn, td, tc, dts, dtst, dtn, dtd, dtc,
+    cmd, diag, y, r, cdot, apw, k1, k2, zt, u, cwork, cache, out,
 ):  # fmt: skip
-    """Integrate the closed loop for ``n_steps`` steps of ``dt``; write rows of :data:`CHANNELS` into ``out``.
+    """Integrate the closed loop from step ``step0``; write rows of :data:`BASE_CHANNELS` + ``diag`` into
+    ``out``.
 
     Parameters
     ----------
     model : int
         Plant model (0 rigid, 1 weak, 2 strong).
-    z0 : ndarray (13,)
-        Initial plant and actuator states.
-    c0 : ndarray (7,)
-        Initial controller states (:class:`ahv.control.ahv_loops.C`).
-    n_steps, save_every : int
-        Number of RK4 steps; save every ``save_every`` steps (row 0 is the initial state).
+    kind : int
+        The compiled controller (:func:`ahv.control.compiled.controller_step`), or :data:`EXTERNAL`.
+    period : int
+        Controller sample period in steps (>= 1).
+    resume : bool
+        ``y``, ``r`` (and for an external controller ``cmd`` and ``diag``) of step ``step0`` are ready: go on
+        from there (the call after an :data:`AWAIT`).
+    z : ndarray (13,)
+        Plant and actuator states, advanced in place.
+    c : ndarray
+        The compiled controller's internal states, advanced in place (empty for an external one).
+    pre : ndarray (3,)
+        Prefilter states of the V, alpha and h commands (set to the commands at t = 0 before the first call).
+    rows : int
+        Rows already written.
+    step0, n_steps : int
+        First step of this call and the number of RK4 steps of the whole run (row 0 is the initial state).
     dt : float
         Step [s].
-    v_base, a_base : float
-        Trim velocity [m/s] and angle of attack [rad] the command profiles add to.
-    v_profile, a_profile : ndarray (n, 4)
+    save_every : int
+        Save every ``save_every`` steps.
+    z_init : ndarray (13,)
+        Initial state (the divergence bounds are relative to it).
+    bases : ndarray (3,)
+        Trim velocity [m/s], angle of attack [rad] and altitude [m] the command profiles add to.
+    v_prof, a_prof, h_prof : ndarray (n, 4)
         Command segments (kind, t0, t1, delta).
     tau_pre : float
-        First-order command prefilter time constant [s]; 0 passes the raw profile.
+        First-order command prefilter time constant [s]; 0 passes the raw profiles.
     cp, fp, dp, dpd, ap : ndarray
         Controller, force, plant-dynamics, design-model-dynamics and actuator parameters.
     dist : ndarray (7,)
         (enabled, alpha amplitude [rad/s], alpha omega [rad/s], q amplitude [rad/s^2], q omega [rad/s],
         alpha phase [rad], q phase [rad]).
+    flex : bool
+        The controller measures the flexible states.
     ts, tst, tn, td, tc : ndarray
         The plant's force-table arrays (empty for the direct source).
     dts, dtst, dtn, dtd, dtc : ndarray
         The design model's force-table arrays: the plant table's eta = 0 slice
         (:meth:`ahv.table.ForceTable.rigid_slice`; 32 instead of 128 corners per lookup), or empty.
-    out : ndarray (n_rows, N_CHANNELS)
+    cmd, diag, y, r, cdot, apw, k1, k2, zt, u, cwork, cache : ndarray
+        Work arrays (:class:`Workspace`); ``cmd``/``diag`` hold the held actuator commands and controller
+        channels, ``y``/``r`` the last sample's measurements and commands.
+    out : ndarray (n_rows, N_BASE + len(diag))
         Receives the saved rows.
 
     Returns
     -------
     rows : int
-        Rows written (all of them unless the run stopped early).
+        Rows written so far.
     status : int
-        ``OK`` or the status that stopped the run.
+        ``OK`` (complete), :data:`AWAIT` (an external controller's sample at ``step``), or the status that
+        stopped the run.
     step : int
-        Index of the step at which it stopped (``n_steps`` when complete).
+        The step reached (``n_steps`` when complete).
     """
-    z = z0.copy()
-    c = c0.copy()
-    k1 = np.empty(N_Z)
-    k2 = np.empty(N_Z)
-    zt = np.empty(N_Z)
-    u = np.empty(2)
-    cwork = np.empty((4, 4))
-    cache = np.full(CORNER_CACHE_SIZE, -1.0)  # the plant's table cell, reused from stage to stage
-    cdot = np.zeros(N_C)
-    cmd = np.zeros(2)
-    diag = np.zeros(_NDIAG)
-    no_diag = np.empty(0)  # the direct force model's diagnostics: none
-    vf, vf_dot = command_at(0.0, v_base, v_profile)
-    af, af_dot = command_at(0.0, a_base, a_profile)
     decay = math.exp(-dt / tau_pre) if tau_pre > 0.0 else 0.0
-    rows = 0
-    for step in range(n_steps + 1):
+    n_c = c.size
+    n_diag = diag.size
+    step = step0
+    ready = resume
+    while True:
         t = step * dt
-        v_raw, v_raw_dot = command_at(t, v_base, v_profile)
-        a_raw, a_raw_dot = command_at(t, a_base, a_profile)
-        if tau_pre > 0.0:  # exact discretisation of y' = (r - y)/tau for r held over the step
-            if step > 0:
-                vf = v_raw + (vf - v_raw) * decay
-                af = a_raw + (af - a_raw) * decay
-            vf_dot = (v_raw - vf) / tau_pre
-            af_dot = (a_raw - af) / tau_pre
-        else:
-            vf, vf_dot, af, af_dot = v_raw, v_raw_dot, a_raw, a_raw_dot
-        for i in range(N_Z):
-            if not math.isfinite(z[i]):
-                return rows, NONFINITE, step
-        if (
-            abs(z[S.V] - z0[S.V]) > DIVERGENCE_BOUNDS[0] * z0[S.V]
-            or abs(z[S.ALPHA] - z0[S.ALPHA]) > DIVERGENCE_BOUNDS[1]
-            or abs(z[S.Q]) > DIVERGENCE_BOUNDS[2]
-            or abs(z[S.ETA_F]) > DIVERGENCE_BOUNDS[3]
-            or abs(z[S.ETA_A]) > DIVERGENCE_BOUNDS[3]
-        ):
-            return rows, DIVERGED, step
-        st = controller_kernel(z[:N_STATES], z[N_STATES:], c, vf, vf_dot, af, af_dot, step == 0, cp, fp, dpd,
-                               dts, dtst, dtn, dtd, dtc, cdot, cmd, diag, cwork)  # fmt: skip
-        if st != OK:
-            return rows, st, step
+        if not ready:
+            for i in range(N_Z):
+                if not math.isfinite(z[i]):
+                    return rows, NONFINITE, step
+            if (
+                abs(z[S.V] - z_init[S.V]) > DIVERGENCE_BOUNDS[0] * z_init[S.V]
+                or abs(z[S.ALPHA] - z_init[S.ALPHA]) > DIVERGENCE_BOUNDS[1]
+                or abs(z[S.Q]) > DIVERGENCE_BOUNDS[2]
+                or abs(z[S.ETA_F]) > DIVERGENCE_BOUNDS[3]
+                or abs(z[S.ETA_A]) > DIVERGENCE_BOUNDS[3]
+            ):
+                return rows, DIVERGED, step
+            phi_limit = ap[8]
+            _inputs(step, dt, z, pre, decay, bases, v_prof, a_prof, h_prof, tau_pre, phi_limit, flex, y, r)
+            if step % period == 0:
+                if kind == EXTERNAL:
+                    return rows, AWAIT, step
+                st = controller_step(kind, t, y, r, step == 0, cp, c, cdot, cmd, diag, fp, dpd,
+                                     dts, dtst, dtn, dtd, dtc, cwork)  # fmt: skip
+                if st != OK:
+                    return rows, st, step
+        ready = False
+        for i in range(10):  # the throttle's position limit of this step (held over it)
+            apw[i] = ap[i]
+        apw[8] = y[Y.PHI_MAX]
         if step % save_every == 0:
             u[0] = z[N_STATES]
             u[1] = z[N_STATES + 2]
             lift, drag, mom, thrust, _, _, st = forces_at(
-                z[:N_STATES], u, fp, dp, ts, tst, tn, td, tc, no_diag, cache
+                z[:N_STATES], u, fp, dp, ts, tst, tn, td, tc, k1[:0], cache
             )
             if st != OK:
                 return rows, st, step
             row = out[rows]
             for i in range(N_Z):
                 row[i] = z[i]
-            actuator_rhs_kernel(z[N_STATES:], cmd, ap, k1[N_STATES:])  # rates the positions actually move at
+            actuator_rhs_kernel(z[N_STATES:], cmd, apw, k1[N_STATES:])  # rates the positions actually move at
             row[10] = k1[N_STATES]
             row[12] = k1[N_STATES + 2]
-            row[13], row[14], row[15], row[16] = vf, af, diag[0], c[C.Q_CMD]
-            row[17], row[18] = cmd[0], cmd[1]
-            row[19], row[20], row[21] = diag[1], diag[2], diag[3]
-            row[22], row[23], row[24] = c[C.L2_HAT], c[C.D_HAT_ALPHA], c[C.D_HAT_Q]
-            row[25], row[26], row[27], row[28] = lift, drag, thrust, mom
+            row[13], row[14], row[15] = r[R.V], r[R.ALPHA], r[R.H]
+            row[16], row[17], row[18] = cmd[0], cmd[1], y[Y.PHI_MAX]
+            row[19], row[20], row[21], row[22] = lift, drag, thrust, mom
+            for i in range(n_diag):
+                row[N_BASE + i] = diag[i]
             rows += 1
         if step == n_steps:
-            break
-        st = rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, tc, k1, k2, zt, u, cache)
+            return rows, OK, n_steps
+        st = rk4_step(model, z, cmd, t, dt, fp, dp, apw, dist, ts, tst, tn, td, tc, k1, k2, zt, u, cache)
         if st != OK:
             return rows, st, step
         # project the actuator positions onto their limits (RK4 can step a hair past a stop)
-        z[N_STATES] = min(max(z[N_STATES], ap[2]), ap[3])
-        z[N_STATES + 2] = min(max(z[N_STATES + 2], ap[7]), ap[8])
-        for i in range(N_C):
-            c[i] += dt * cdot[i]
-    return rows, OK, n_steps
+        z[N_STATES] = min(max(z[N_STATES], apw[2]), apw[3])
+        z[N_STATES + 2] = min(max(z[N_STATES + 2], apw[7]), apw[8])
+        if step % period == period - 1:  # the end of a sample: forward Euler of the controller's states
+            for i in range(n_c):
+                c[i] += period * dt * cdot[i]
+        step += 1
+
+
+@dataclass
+class Workspace:
+    """The work arrays of :func:`run_steps` for one run (allocated once, reused by every call)."""
+
+    n_c: int
+    n_diag: int
+
+    def __post_init__(self) -> None:
+        self.cmd = np.zeros(2)
+        self.diag = np.zeros(self.n_diag)
+        self.y = np.zeros(N_Y)
+        self.r = np.zeros(N_R)
+        self.cdot = np.zeros(self.n_c)
+        self.apw = np.zeros(10)
+        self.k1 = np.empty(N_Z)
+        self.k2 = np.empty(N_Z)
+        self.zt = np.empty(N_Z)
+        self.u = np.empty(2)
+        self.cwork = np.empty((4, 4))
+        self.cache = np.full(CORNER_CACHE_SIZE, -1.0)  # the plant's table cell, reused from stage to stage
+
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """``(cmd, diag, y, r, cdot, apw, k1, k2, zt, u, cwork, cache)`` in :func:`run_steps` order."""
+        return (self.cmd, self.diag, self.y, self.r, self.cdot, self.apw, self.k1, self.k2, self.zt, self.u,
+                self.cwork, self.cache)  # fmt: skip

@@ -5,7 +5,9 @@ status, the scenario that produced it and provenance. A run that stopped early (
 ``"envelope"`` or ``"error"``) holds the rows computed so far and is saved in exactly the same way: nothing is
 lost.
 
-Channels (the closed-loop kernel writes exactly these, :data:`CHANNELS`; units :data:`CHANNEL_UNITS`):
+Channels: every run saves :data:`CHANNELS` (the plant, the commands and the forces, units
+:data:`CHANNEL_UNITS`), followed by the channels its controller declares (for the paper's controller, the
+``ptsmc`` rows below; the LQR baseline and user controllers declare their own):
 
 =================  ==========  ==========================================================================
 name               unit        meaning
@@ -25,20 +27,22 @@ name               unit        meaning
 ``phi_dot``        1/s         its rate
 ``V_cmd``          m/s         velocity command (trim + profile, after the optional prefilter)
 ``alpha_cmd``      rad         angle-of-attack command (trim + profile, after the optional prefilter)
-``q_c``            rad/s       pitch-rate command from the alpha loop (paper Eq. (39)), before Eq. (55)
-``q_cmd``          rad/s       filtered pitch-rate command (paper Eq. (55))
-``delta_e_cmd``    rad         elevator command from the pitch loop (Eq. (56))
-``phi_cmd``        \\-          fuel-ratio command from the velocity loop (Eq. (49))
-``sigma_V``        m/s         velocity sliding variable (Eq. (44)), in SI
-``sigma_alpha``    rad         angle-of-attack sliding variable (Eq. (34)), in SI
-``sigma_q``        rad/s       pitch-rate sliding variable (Eq. (50)), in SI
-``l2_hat_alpha``   \\-          adaptive reaching gain of the alpha loop (Eq. (40)), controller units
-``d_hat_alpha``    rad/s       uncertainty estimate of the alpha loop (UE variant, Eq. (20))
-``d_hat_q``        \\-          uncertainty estimate of the pitch loop (Eq. (53)-(54)), controller units
+``h_cmd``          m           altitude command (trim + profile; a hold when the scenario gives none)
+``delta_e_cmd``    rad         elevator command of the controller
+``phi_cmd``        \\-          fuel-ratio command of the controller
+``phi_limit``      \\-          the throttle's upper position limit at the sample
 ``lift``           N/m         lift per unit span
 ``drag``           N/m         drag per unit span
 ``thrust``         N/m         thrust per unit span
 ``moment``         N m/m       pitching moment about the CG per unit span, nose up +
+``q_c``            rad/s       ptsmc: pitch-rate command of the alpha loop (Eq. (39)), before Eq. (55)
+``q_cmd``          rad/s       ptsmc: filtered pitch-rate command (paper Eq. (55))
+``sigma_V``        m/s         ptsmc: velocity sliding variable (Eq. (44)), in SI
+``sigma_alpha``    rad         ptsmc: angle-of-attack sliding variable (Eq. (34)), in SI
+``sigma_q``        rad/s       ptsmc: pitch-rate sliding variable (Eq. (50)), in SI
+``l2_hat_alpha``   \\-          ptsmc: adaptive reaching gain of the alpha loop (Eq. (40)), ctrl. units
+``d_hat_alpha``    rad/s       ptsmc: uncertainty estimate of the alpha loop (UE variant, Eq. (20))
+``d_hat_q``        \\-          ptsmc: uncertainty estimate of the pitch loop (Eq. (53)-(54)), ctrl. units
 =================  ==========  ==========================================================================
 
 The ``units`` a result carries are authoritative (the kernel passes its own); :data:`CHANNEL_UNITS` fills in
@@ -72,11 +76,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ahv import __version__
+from ahv.control.compiled import CONTROLLERS
 from ahv.errors import ConfigError
 from ahv.fileio import atomic_write
 from ahv.provenance import git_revision
-from ahv.sim.closed_loop import CHANNEL_UNITS as KERNEL_CHANNEL_UNITS
-from ahv.sim.closed_loop import CHANNELS
+from ahv.sim.closed_loop import BASE_CHANNEL_UNITS, BASE_CHANNELS
 
 if TYPE_CHECKING:  # pragma: no cover
     import xarray
@@ -85,8 +89,14 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = ["CHANNELS", "CHANNEL_UNITS", "FORMATS", "STATUSES", "SimResult", "provenance", "to_jsonable"]
 
-CHANNEL_UNITS: dict[str, str] = dict(zip(CHANNELS, KERNEL_CHANNEL_UNITS, strict=True))
-"""Default unit of each channel (SI, radians); the names and their order are the kernel's."""
+CHANNELS = BASE_CHANNELS
+"""Channels of every run, in column order (a controller's own channels follow them)."""
+CHANNEL_UNITS: dict[str, str] = dict(zip(BASE_CHANNELS, BASE_CHANNEL_UNITS, strict=True)) | {
+    name: unit
+    for ctrl in CONTROLLERS.values()
+    for name, unit in zip(ctrl.channels, ctrl.channel_units, strict=True)
+}
+"""Default unit of each channel of every run and of the built-in controllers (SI, radians)."""
 
 STATUSES = ("ok", "diverged", "envelope", "error")
 """Valid :attr:`SimResult.status` values."""

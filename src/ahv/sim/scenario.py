@@ -55,9 +55,11 @@ from pydantic import (
     field_validator,
     model_validator,
 )
-from pydantic_core import PydanticCustomError
 
+from ahv.control.lqr import LQRConfig
+from ahv.control.ptsmc import LOOPS, PTSMCConfig
 from ahv.control.smc import GAIN_FIELDS, GAIN_RANGES
+from ahv.control.user import PythonControllerConfig
 from ahv.errors import ConfigError
 from ahv.tomlfiles import builtin_files, read_builtin_or_file
 from ahv.tomlfiles import format_validation_error as _format_validation_error
@@ -69,8 +71,11 @@ __all__ = [
     "GAIN_RANGES",
     "AlphaRamp",
     "AlphaStep",
+    "AltitudeRamp",
+    "AltitudeStep",
+    "CONTROLLER_TYPES",
     "Commands",
-    "Controller",
+    "ControllerSpec",
     "Disturbance",
     "Flight",
     "Perturbation",
@@ -81,9 +86,6 @@ __all__ = [
     "list_scenarios",
     "load_scenario",
 ]
-
-LOOPS = ("alpha", "velocity", "pitch")
-"""Controller loops whose gains a scenario may override (paper Tables 3-4)."""
 
 GAIN_NAMES = GAIN_FIELDS
 """Gain keys of one loop, as in :data:`ahv.control.GAIN_FIELDS`."""
@@ -159,8 +161,28 @@ class AlphaRamp(_Model):
     _ordered = field_validator("end_s", mode="after")(_end_after_start)
 
 
+class AltitudeStep(_Model):
+    """An altitude-command step of ``delta_m`` [m] at ``time_s`` [s] (applied for ``t >= time_s``)."""
+
+    type: Literal["step"]
+    time_s: float = Field(0.0, ge=0.0)
+    delta_m: float
+
+
+class AltitudeRamp(_Model):
+    """An altitude-command ramp by ``delta_m`` [m], linear from ``start_s`` to ``end_s`` [s], held after."""
+
+    type: Literal["ramp"]
+    start_s: float = Field(ge=0.0)
+    end_s: float
+    delta_m: float
+
+    _ordered = field_validator("end_s", mode="after")(_end_after_start)
+
+
 VelocitySegment = Annotated[VelocityStep | VelocityRamp, Field(discriminator="type")]
 AlphaSegment = Annotated[AlphaStep | AlphaRamp, Field(discriminator="type")]
+AltitudeSegment = Annotated[AltitudeStep | AltitudeRamp, Field(discriminator="type")]
 
 
 def _segments_table(segments: tuple | list, key: str, scale: float) -> np.ndarray:
@@ -186,7 +208,7 @@ def _evaluate(table: np.ndarray, t: Any) -> np.ndarray:
 
 
 class Commands(_Model):
-    """Velocity and angle-of-attack command profiles, as offsets from the trim value.
+    """Velocity, angle-of-attack and altitude command profiles, as offsets from the trim value.
 
     Each channel's command is ``trim value + sum of its segments``; a step applies for ``t >= time_s``, a
     ramp rises linearly from ``start_s`` to ``end_s`` and holds its ``delta`` after. Segments may overlap
@@ -198,34 +220,40 @@ class Commands(_Model):
         Velocity segments; each carries ``delta_m_s`` [m/s].
     alpha : list of AlphaStep | AlphaRamp
         Angle-of-attack segments; each carries ``delta_deg`` [deg].
+    altitude : list of AltitudeStep | AltitudeRamp
+        Altitude segments; each carries ``delta_m`` [m]. None: ``h_cmd`` holds the trim altitude. The paper's
+        controller ignores ``h_cmd`` (it commands V and alpha); a controller with an altitude loop tracks it.
     prefilter_time_constant_s : float, default 0
-        Time constant [s] of a first-order command prefilter the kernel applies to both channels
+        Time constant [s] of a first-order command prefilter the kernel applies to every channel
         (0: unshaped commands, as in the paper, which states no shaping).
     """
 
     velocity: tuple[VelocitySegment, ...] = ()
     alpha: tuple[AlphaSegment, ...] = ()
+    altitude: tuple[AltitudeSegment, ...] = ()
     prefilter_time_constant_s: float = Field(0.0, ge=0.0)
 
-    def segment_table(self, channel: Literal["velocity", "alpha"]) -> np.ndarray:
+    def segment_table(self, channel: Literal["velocity", "alpha", "altitude"]) -> np.ndarray:
         """The segments of one channel as an ``(n, 3)`` float array for compiled kernels.
 
         Parameters
         ----------
-        channel : {"velocity", "alpha"}
+        channel : {"velocity", "alpha", "altitude"}
             Which command.
 
         Returns
         -------
         ndarray, shape (n, 3)
-            Rows ``(start_s, end_s, delta)`` with ``delta`` in SI (m/s, rad); a step has
+            Rows ``(start_s, end_s, delta)`` with ``delta`` in SI (m/s, rad, m); a step has
             ``start_s == end_s``.
         """
         if channel == "velocity":
             return _segments_table(self.velocity, "delta_m_s", 1.0)
         if channel == "alpha":
             return _segments_table(self.alpha, "delta_deg", DEG)
-        raise ConfigError(f"channel={channel!r} must be 'velocity' or 'alpha'")
+        if channel == "altitude":
+            return _segments_table(self.altitude, "delta_m", 1.0)
+        raise ConfigError(f"channel={channel!r} must be 'velocity', 'alpha' or 'altitude'")
 
     def velocity_offset_m_s(self, t: Any) -> np.ndarray:
         """Velocity command offset from trim [m/s] at time(s) ``t`` [s] (before any prefilter)."""
@@ -235,92 +263,15 @@ class Commands(_Model):
         """Angle-of-attack command offset from trim [rad] at time(s) ``t`` [s] (before any prefilter)."""
         return _evaluate(self.segment_table("alpha"), t)
 
+    def altitude_offset_m(self, t: Any) -> np.ndarray:
+        """Altitude command offset from trim [m] at time(s) ``t`` [s] (before any prefilter)."""
+        return _evaluate(self.segment_table("altitude"), t)
+
 
 # --- controller ---------------------------------------------------------------------------------------------
-def _range_text(name: str) -> str:
-    lo, lo_inc, hi, hi_inc, _ = GAIN_RANGES[name]
-    return f"{'[' if lo_inc else '('}{lo:g}, {hi:g}{']' if hi_inc else ')'}"
-
-
-class Controller(_Model):
-    """Controller options (paper Section 4) and gain overrides of paper Tables 3-4.
-
-    Parameters
-    ----------
-    alpha_law : {"parameter_adaptive", "uncertainty_estimation"}
-        Angle-of-attack loop law: the paper's parameter-adaptive reaching gain (Eq. (39)-(40)) or the
-        uncertainty-estimation law (Eq. (20)-(21) applied to the alpha loop) used for the Fig. 2 comparison.
-    alpha_learning_gain : float, default 0
-        Learning gain lambda [-] of the uncertainty estimate when ``alpha_law="uncertainty_estimation"``.
-    error_units : {"rad", "deg"}
-        Unit of the tracking errors the gains act on (model notes §13.8: ``sig^gamma`` is not
-        scale-invariant, so the same gains mean different controllers in radians and degrees).
-    omega_q_s : float, default 0.05
-        The constant ``omega_q`` [s] of the pitch-rate command filter ``q_cmd' = (q_c - q_cmd) / omega_q``
-        (paper Eq. (55)); as written it acts as a time constant (model notes §13.9).
-    l2_hat_alpha0 : float, default 0
-        Initial adaptive reaching gain ``l2_hat_alpha(0)`` (Eq. (39)-(40); model notes §13.10).
-    d_hat_q0 : float, default 0
-        Initial pitch-loop uncertainty estimate ``d_hat_q(0)`` (Eq. (53)-(54)), in the controller's error
-        units per second squared.
-    gains : dict, default {}
-        Overrides per loop ``"alpha" | "velocity" | "pitch"``, each a mapping of gain name
-        (``k1, gamma1, k2, gamma2, l1, l2, eta, lam, mu``) to value, checked against :data:`GAIN_RANGES`.
-    """
-
-    alpha_law: Literal["parameter_adaptive", "uncertainty_estimation"] = "parameter_adaptive"
-    alpha_learning_gain: float = Field(0.0, ge=0.0)
-    error_units: Literal["rad", "deg"] = "rad"
-    omega_q_s: float = Field(0.05, gt=0.0)
-    l2_hat_alpha0: float = Field(0.0, ge=0.0)
-    d_hat_q0: float = 0.0
-    gains: dict[str, dict[str, float]] = Field(default_factory=dict)
-
-    @field_validator("gains", mode="after")
-    @classmethod
-    def _check_gains(cls, gains: dict[str, dict[str, float]]) -> dict[str, dict[str, float]]:
-        for loop, values in gains.items():
-            if loop not in LOOPS:
-                raise PydanticCustomError(
-                    "ahv_gain_key",
-                    "{loop} is not a controller loop; expected one of {expected}",
-                    {"loop": loop, "expected": ", ".join(LOOPS)},
-                )
-            for name, value in values.items():
-                where = f"{loop}.{name}"
-                if name not in GAIN_RANGES:
-                    raise PydanticCustomError(
-                        "ahv_gain_key",
-                        "{where} is not a gain; expected one of {expected}",
-                        {"where": where, "expected": ", ".join(GAIN_NAMES)},
-                    )
-                lo, lo_inc, hi, hi_inc, source = GAIN_RANGES[name]
-                ok = (value >= lo if lo_inc else value > lo) and (value <= hi if hi_inc else value < hi)
-                if not ok:
-                    raise PydanticCustomError(
-                        "ahv_gain_range",
-                        "{where} = {value} is outside {valid} (paper {source})",
-                        {"where": where, "value": f"{value:g}", "valid": _range_text(name), "source": source},
-                    )
-        return gains
-
-    def resolved_gains(self) -> dict[str, Any]:
-        """The default gain sets of paper Tables 3-4 with this scenario's overrides applied.
-
-        Only :attr:`gains` is applied; ``alpha_law``, ``alpha_learning_gain`` and ``l2_hat_alpha0`` are
-        interpreted by the simulation kernel.
-
-        Returns
-        -------
-        dict of str to ahv.control.SlidingGains
-            Keys ``"alpha"``, ``"velocity"``, ``"pitch"``.
-        """
-        import dataclasses
-
-        from ahv.control import ALPHA_GAINS, PITCH_GAINS, VELOCITY_GAINS
-
-        defaults = {"alpha": ALPHA_GAINS, "velocity": VELOCITY_GAINS, "pitch": PITCH_GAINS}
-        return {loop: dataclasses.replace(g, **self.gains.get(loop, {})) for loop, g in defaults.items()}
+ControllerSpec = Annotated[PTSMCConfig | LQRConfig | PythonControllerConfig, Field(discriminator="type")]
+"""A scenario's ``[controller]`` table: its ``type`` (default ``"ptsmc"``, the paper's) selects the model."""
+CONTROLLER_TYPES = ("ptsmc", "lqr", "python")
 
 
 # --- perturbation and disturbance ---------------------------------------------------------------------------
@@ -413,9 +364,14 @@ class Scenario(_Model):
         Fixed RK4 step [s], in (0, 0.01].
     save_rate_hz : float
         Saved-sample rate [Hz]; ``1 / (dt_s * save_rate_hz)`` must be an integer (the decimation).
-    commands, controller, perturbation, disturbance, plant, initial_offset
-        See :class:`Commands`, :class:`Controller`, :class:`Perturbation`, :class:`Disturbance`,
-        :class:`Plant`, :class:`InitialOffset`.
+    controller : PTSMCConfig | LQRConfig | PythonControllerConfig
+        The ``[controller]`` table; its ``type`` selects the controller: ``"ptsmc"`` (the paper's, the
+        default, :class:`ahv.control.ptsmc.PTSMCConfig`), ``"lqr"`` (the baseline,
+        :class:`ahv.control.lqr.LQRConfig`) or ``"python"`` (a user's class,
+        :class:`ahv.control.user.PythonControllerConfig`).
+    commands, perturbation, disturbance, plant, initial_offset
+        See :class:`Commands`, :class:`Perturbation`, :class:`Disturbance`, :class:`Plant`,
+        :class:`InitialOffset`.
     """
 
     name: str = Field(min_length=1)
@@ -427,11 +383,20 @@ class Scenario(_Model):
     dt_s: float = Field(0.001, gt=0.0, le=0.01)
     save_rate_hz: float = Field(100.0, gt=0.0)
     commands: Commands = Commands()
-    controller: Controller = Controller()
+    controller: ControllerSpec = PTSMCConfig()
     perturbation: Perturbation = Perturbation()
     disturbance: Disturbance = Disturbance()
     plant: Plant = Plant()
     initial_offset: InitialOffset = InitialOffset()
+
+    @model_validator(mode="before")
+    @classmethod
+    def _default_controller_type(cls, data: Any) -> Any:
+        """A ``[controller]`` table without ``type`` is the paper's controller (files of earlier versions)."""
+        if isinstance(data, dict) and isinstance(data.get("controller"), dict):
+            if "type" not in data["controller"]:
+                data = {**data, "controller": {"type": "ptsmc", **data["controller"]}}
+        return data
 
     @model_validator(mode="after")
     def _check_steps(self) -> Scenario:
@@ -492,7 +457,7 @@ class Scenario(_Model):
 def format_validation_error(exc: ValidationError, source: str = "") -> str:
     """A scenario's pydantic error as one line (:func:`ahv.tomlfiles.format_validation_error`), e.g.
     ``"scenario fig3.toml: duration_s: Input should be greater than 0"``."""
-    return _format_validation_error(exc, source, tags=("step", "ramp"))
+    return _format_validation_error(exc, source, tags=("step", "ramp", *CONTROLLER_TYPES))
 
 
 def _validate(data: dict[str, Any], source: str) -> Scenario:
@@ -546,7 +511,15 @@ def load_scenario(name_or_path: str | os.PathLike[str]) -> Scenario:
     data = _parse(text, source)
     if path is not None:
         data.setdefault("name", path.stem)
-    return _validate(data, source)
+    scenario = _validate(data, source)
+    ctrl = scenario.controller
+    if path is not None and ctrl.type == "python":  # a file path in ``object`` is relative to the scenario
+        where, _, name = ctrl.object.rpartition(":")
+        if where.endswith(".py") and not os.path.isabs(where):
+            resolved = f"{(path.parent / where).resolve()}:{name}"
+            moved = ctrl.model_copy(update={"object": resolved})
+            scenario = scenario.model_copy(update={"controller": moved})
+    return scenario
 
 
 def _parse(text: str, source: str) -> dict[str, Any]:

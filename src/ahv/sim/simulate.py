@@ -1,12 +1,13 @@
-"""Run a scenario: trim the plant, build the parameter arrays, integrate the closed loop, wrap the result.
+"""Run a scenario: trim the plant, build the controller and the parameter arrays, integrate the closed loop,
+wrap the result.
 
-:func:`simulate` is the one entry point; the physics lives in :mod:`ahv.sim.closed_loop`.
+:func:`simulate` is the one entry point; the physics lives in :mod:`ahv.sim.closed_loop`, the controllers in
+:mod:`ahv.control` (the interface: :mod:`ahv.control.interface`).
 """
 
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import math
 import sys
 import threading
@@ -15,60 +16,38 @@ import time
 import numpy as np
 
 from ahv.analysis.trim import trim
-from ahv.control.ahv_loops import CP, N_C, N_CP, C
-from ahv.control.smc import ALPHA_GAINS, GAIN_FIELDS, PITCH_GAINS, VELOCITY_GAINS
+from ahv.control.interface import (
+    COMMANDS,
+    FLEX_MEASUREMENTS,
+    MEASUREMENTS,
+    CompiledController,
+    ControllerSetup,
+    channel_list,
+)
+from ahv.control.user import check_controller
 from ahv.dynamics import DynamicModel
 from ahv.dynamics.actuators import ActuatorParams
 from ahv.dynamics.eom import DP, N_STATES, S
 from ahv.errors import DIVERGED, NONFINITE, OK, STATUS_NAMES, ConfigError
-from ahv.sim.closed_loop import CHANNEL_UNITS, CHANNELS, N_CHANNELS, N_Z, run_kernel
+from ahv.sim.closed_loop import (
+    AWAIT,
+    BASE_CHANNEL_UNITS,
+    BASE_CHANNELS,
+    EXTERNAL,
+    N_BASE,
+    N_Z,
+    Workspace,
+    command_at,
+    run_steps,
+)
 from ahv.units import DEG
 
-DE_SECANT_MIN = 1e-3
-"""Smallest |delta_e| [rad] used in the Eq. (43) secant slope (choice: avoids 0/0 at delta_e = 0)."""
-PHI_SECANT_MIN = 1e-3
-"""Smallest Phi used in the Eq. (43) secant slope (choice: avoids 0/0 at Phi = 0)."""
 
-_LOOP_BASE = {"alpha": ALPHA_GAINS, "velocity": VELOCITY_GAINS, "pitch": PITCH_GAINS}
-_LOOP_START = {"alpha": CP.A_K1, "velocity": CP.V_K1, "pitch": CP.Q_K1}
-
-
-def controller_parameters(controller) -> np.ndarray:
-    """Controller parameter vector (layout :class:`ahv.control.ahv_loops.CP`) from a scenario's controller.
-
-    The paper's Tables 3-4 gains, with the scenario's per-loop overrides (validated by
-    :class:`ahv.control.smc.SlidingGains`); the UE variant of the alpha loop takes its learning gain from
-    ``alpha_learning_gain``.
-    """
-    cp = np.zeros(N_CP)
-    for loop, base in _LOOP_BASE.items():
-        overrides = dict(controller.gains.get(loop, {}))
-        unknown = set(overrides) - set(GAIN_FIELDS)
-        if unknown:
-            raise ConfigError(
-                f"controller.gains.{loop}: unknown gain(s) {sorted(unknown)}; valid: {', '.join(GAIN_FIELDS)}"
-            )
-        try:
-            gains = dataclasses.replace(base, **overrides)
-        except ConfigError as exc:
-            raise ConfigError(f"controller.gains.{loop}: {exc}") from None
-        cp[_LOOP_START[loop] : _LOOP_START[loop] + len(GAIN_FIELDS)] = gains.to_array()
-    ue = controller.alpha_law == "uncertainty_estimation"
-    cp[CP.ALPHA_LAW_UE] = float(ue)
-    if ue:
-        cp[CP.A_LAM] = controller.alpha_learning_gain
-    cp[CP.OMEGA_Q] = controller.omega_q_s
-    cp[CP.ERROR_SCALE] = 1.0 if controller.error_units == "rad" else 180.0 / math.pi
-    cp[CP.DE_SECANT_MIN] = DE_SECANT_MIN
-    cp[CP.PHI_SECANT_MIN] = PHI_SECANT_MIN
-    return cp
-
-
-def _profile(segments, scale: float) -> np.ndarray:
+def _profile(segments, key: str, scale: float) -> np.ndarray:
     """Rows (kind, t0, t1, delta) for :func:`~ahv.sim.closed_loop.command_at`; ``scale``: delta to SI."""
     rows = []
     for seg in segments:
-        delta = (seg.delta_m_s if hasattr(seg, "delta_m_s") else seg.delta_deg) * scale
+        delta = getattr(seg, key) * scale
         if seg.type == "step":
             rows.append((0.0, seg.time_s, seg.time_s, delta))
         else:
@@ -107,7 +86,7 @@ def _compile_notice(enabled: bool, delay_s: float = _COMPILE_NOTICE_S):
     """Say on stderr why the run is slow when numba compiles the closed loop (first run after an install or
     upgrade, ~30 s, cached on disk afterwards): only for the first run in a process, only if the block has
     not finished after ``delay_s``."""
-    if not enabled or run_kernel.overloads:
+    if not enabled or run_steps.overloads:
         yield
         return
     timer = threading.Timer(delay_s, lambda: print(
@@ -122,13 +101,85 @@ def _compile_notice(enabled: bool, delay_s: float = _COMPILE_NOTICE_S):
         timer.cancel()
 
 
-def simulate(scenario, *, force_model=None, table=None, progress: bool = False):
+def build_controller(scenario, controller=None):
+    """The controller of a run: ``controller`` if given, else the scenario's ``[controller]``.
+
+    ``controller`` may be a built-in's configuration (e.g. :class:`ahv.control.lqr.LQRConfig`), a
+    :class:`~ahv.control.interface.CompiledController`, or any object with ``reset(trim)`` and
+    ``step(t, y, r)`` (a plain-Python controller). Returns a compiled controller or a checked Python object.
+    """
+    spec = scenario.controller if controller is None else controller
+    if isinstance(spec, CompiledController):
+        return spec
+    if hasattr(spec, "build") and hasattr(spec, "type"):  # a configuration model (built-in or "python")
+        return spec.build()
+    check_controller(spec, type(spec).__name__)
+    return spec
+
+
+def _controller_arrays(ctrl, setup: ControllerSetup):
+    """(kind, period, cp, c0, channel names, units, measures_flex) of a controller for :func:`run_steps`."""
+    names, units = channel_list(ctrl)
+    flex = bool(getattr(ctrl, "measures_flex", False))
+    if isinstance(ctrl, CompiledController):
+        cp = np.ascontiguousarray(ctrl.parameters(setup), dtype=np.float64)
+        c0 = np.ascontiguousarray(ctrl.initial_state(setup), dtype=np.float64)
+        return ctrl.kind, 1, cp, c0, names, units, flex
+    dt_c = getattr(ctrl, "dt_s", None)
+    if dt_c is None:
+        return EXTERNAL, 1, np.zeros(0), np.zeros(0), names, units, flex
+    period = round(dt_c / setup.dt_s)
+    if period < 1 or abs(period * setup.dt_s - dt_c) > 1e-9 * dt_c:
+        raise ConfigError(
+            f"controller {type(ctrl).__name__}: dt_s={dt_c:g} must be a positive multiple of the scenario's "
+            f"dt_s={setup.dt_s:g}"
+        )
+    return EXTERNAL, period, np.zeros(0), np.zeros(0), names, units, flex
+
+
+def _python_loop(ctrl, args, ws, names_y, flex, n_diag, dt):
+    """Run :func:`run_steps` from sample to sample of a plain-Python controller; returns (rows, status, step,
+    error message or "")."""
+    rows, step, resume = 0, 0, False
+    commands = COMMANDS
+    while True:
+        rows, status, step = run_steps(
+            *args[0], resume, *args[1], rows, step, *args[2], *ws.arrays(), args[3]
+        )
+        if status != AWAIT:
+            return rows, status, step, ""
+        t = step * dt
+        y = dict(zip(names_y, ws.y.tolist(), strict=False))
+        r = dict(zip(commands, ws.r.tolist(), strict=True))
+        try:
+            de, ph = ctrl.step(t, y, r)
+            de, ph = float(de), float(ph)
+            if not (math.isfinite(de) and math.isfinite(ph)):
+                raise ValueError(f"it returned non-finite commands ({de}, {ph})")
+            if n_diag:
+                ws.diag[:] = np.asarray(ctrl.diagnostics(), dtype=np.float64).reshape(n_diag)
+        except Exception as exc:  # noqa: BLE001 - a user's controller may raise anything: end the run
+            why = " ".join(str(exc).split())
+            return (
+                rows,
+                -1,
+                step,
+                f"controller {type(ctrl).__name__}.step raised at t = {t:.3f} s: "
+                + (f"{type(exc).__name__}: {why}"),
+            )
+        ws.cmd[0], ws.cmd[1] = de, ph
+        resume = True
+
+
+def simulate(scenario, *, force_model=None, table=None, controller=None, progress: bool = False):
     """Run ``scenario`` (a :class:`~ahv.sim.scenario.Scenario`); return a :class:`~ahv.sim.results.SimResult`.
 
     The plant starts at its own trim (the flexible trim for the weak and strong models, paper Table 1)
     computed with nominal forces from the same force source; the controller designs on the rigid model at
     eta = 0 (paper Section 4). A run that leaves the force envelope or diverges returns the rows computed so
-    far with ``status`` "envelope" or "diverged" and a message (nothing is lost); it does not raise.
+    far with ``status`` "envelope" or "diverged" and a message (nothing is lost); a plain-Python controller
+    that raises ends the run with status "error" (the rows so far are kept). It does not raise for a failing
+    run.
 
     Parameters
     ----------
@@ -138,6 +189,9 @@ def simulate(scenario, *, force_model=None, table=None, progress: bool = False):
         Vehicle and force options (default: the paper vehicle).
     table : ForceTable, optional
         Force table for ``force_source = "table"`` (default: the cached default table of ``force_model``).
+    controller : optional
+        Overrides the scenario's ``[controller]``: a built-in's configuration, a compiled controller, or any
+        object with ``reset(trim)`` and ``step(t, y, r) -> (delta_e, phi)`` (:mod:`ahv.control.interface`).
     progress : bool
         Show a progress bar for building the force table, if one is needed, and a notice on stderr while
         numba compiles the kernels (the first run after an install).
@@ -147,6 +201,7 @@ def simulate(scenario, *, force_model=None, table=None, progress: bool = False):
 
     t_wall = time.perf_counter()
     fm = force_model or ForceModel()
+    ctrl = build_controller(scenario, controller)
     if scenario.force_source == "table" and table is None:
         from ahv.table import cached_table
 
@@ -163,6 +218,10 @@ def simulate(scenario, *, force_model=None, table=None, progress: bool = False):
         # the controller's rigid design model (eta = 0): through the table's eta = 0 slice, 4x fewer corners
         design = DynamicModel("rigid", fm, table=tab.rigid_slice() if tab is not None else None)
         op = _plant_trim(scenario.model, fm, tab, scenario.flight.mach, scenario.flight.altitude_m)
+        setup = ControllerSetup(trim=op, design=design, dt_s=scenario.dt_s)
+        kind, period, cp, c0, ctrl_names, ctrl_units, flex = _controller_arrays(ctrl, setup)
+        if kind == EXTERNAL:
+            ctrl.reset(op)
         act = ActuatorParams()
         z0 = np.zeros(N_Z)
         z0[:N_STATES] = op.x
@@ -173,10 +232,6 @@ def simulate(scenario, *, force_model=None, table=None, progress: bool = False):
         z0[S.THETA] += off.alpha_deg * DEG  # keep gamma = 0: the offset is a pitch attitude error
         z0[S.Q] += off.q_deg_s * DEG
         z0[S.H] += off.h_m
-        c0 = np.zeros(N_C)
-        c0[C.L2_HAT] = scenario.controller.l2_hat_alpha0
-        c0[C.D_HAT_Q] = scenario.controller.d_hat_q0
-        cp = controller_parameters(scenario.controller)
         dt = scenario.dt_s
         n_steps = round(scenario.duration_s / dt)
         save_every = max(1, round(1.0 / (dt * scenario.save_rate_hz)))
@@ -185,18 +240,37 @@ def simulate(scenario, *, force_model=None, table=None, progress: bool = False):
             float(d.enabled), d.alpha_amplitude_deg_s * DEG, d.alpha_omega_rad_s,
             d.q_amplitude_deg_s2 * DEG, d.q_omega_rad_s, d.alpha_phase_rad, d.q_phase_rad,
         ])  # fmt: skip
-        out = np.full((n_steps // save_every + 1, N_CHANNELS), np.nan)
-        rows, status, step = run_kernel(
-            int(plant.model), z0, c0, n_steps, dt, save_every,
-            float(op.x[S.V]), _profile(scenario.commands.velocity, 1.0),
-            float(op.x[S.ALPHA]), _profile(scenario.commands.alpha, DEG),
-            scenario.commands.prefilter_time_constant_s,
-            cp, fm.params, plant.dp, design.dp, act.to_array(), dist, *plant.tab, *design.tab, out,
+        cmds = scenario.commands
+        bases = np.array([op.x[S.V], op.x[S.ALPHA], op.x[S.H]])
+        profiles = (
+            _profile(cmds.velocity, "delta_m_s", 1.0),
+            _profile(cmds.alpha, "delta_deg", DEG),
+            _profile(cmds.altitude, "delta_m", 1.0),
+        )
+        pre = np.array([command_at(0.0, bases[i], profiles[i])[0] for i in range(3)])
+        n_diag = len(ctrl_names)
+        out = np.full((n_steps // save_every + 1, N_BASE + n_diag), np.nan)
+        ws = Workspace(c0.size, n_diag)
+        z, c = z0.copy(), c0.copy()
+        head = (int(plant.model), kind, period)
+        state = (z, c, pre)
+        rest = (
+            n_steps, dt, save_every, z0, bases, *profiles, cmds.prefilter_time_constant_s,
+            cp, fm.params, plant.dp, design.dp, act.to_array(), dist, flex, *plant.tab, *design.tab,
         )  # fmt: skip
-    if status == OK:
-        kind, message = "ok", ""
+        error = ""
+        if kind == EXTERNAL:
+            names_y = MEASUREMENTS + (FLEX_MEASUREMENTS if flex else ())
+            loop_args = (head, state, rest, out)
+            rows, status, step, error = _python_loop(ctrl, loop_args, ws, names_y, flex, n_diag, dt)
+        else:
+            rows, status, step = run_steps(*head, False, *state, 0, 0, *rest, *ws.arrays(), out)
+    if error:
+        kind_s, message = "error", error
+    elif status == OK:
+        kind_s, message = "ok", ""
     else:
-        kind = "diverged" if status in (NONFINITE, DIVERGED) else "envelope"
+        kind_s = "diverged" if status in (NONFINITE, DIVERGED) else "envelope"
         why = {
             NONFINITE: "a state or a control became non-finite",
             DIVERGED: "the state left the divergence bounds (|dV| > 50 % V0, |d alpha| > 8 deg, |q| > 1 "
@@ -204,12 +278,14 @@ def simulate(scenario, *, force_model=None, table=None, progress: bool = False):
         }.get(status, "the state left the force model's or table's valid range")
         message = f"run stopped at t = {step * dt:.3f} s ({STATUS_NAMES.get(status, status)}): {why}"
     t = np.arange(rows) * save_every * dt
-    channels = {name: out[:rows, j].copy() for j, name in enumerate(CHANNELS)}
+    names = BASE_CHANNELS + ctrl_names
+    channels = {name: out[:rows, j].copy() for j, name in enumerate(names)}
     info = {
         "trim": op.to_dict(),
         "steps": int(step),
         "wall_time_s": time.perf_counter() - t_wall,
         "force_source": scenario.force_source,
+        "controller": getattr(ctrl, "name", type(ctrl).__name__),
     }
-    units = dict(zip(CHANNELS, CHANNEL_UNITS, strict=True))
-    return SimResult(t, channels, units, kind, message, scenario, info)
+    units = dict(zip(names, BASE_CHANNEL_UNITS + ctrl_units, strict=True))
+    return SimResult(t, channels, units, kind_s, message, scenario, info)

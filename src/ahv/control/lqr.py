@@ -1,0 +1,184 @@
+"""A baseline controller (``[controller] type = "lqr"``): LQR state feedback with integral action on the V and
+alpha errors, designed on the rigid model linearised at the scenario's flight condition.
+
+The usual answer to "better than what?" in this field is a linear design on the linearised model. Here:
+
+* design model: the rigid model (paper Eq. (33)) at eta = 0 with nominal forces, trimmed at the scenario's
+  flight condition (:func:`ahv.analysis.trim.trim`) and linearised there (:func:`ahv.analysis.linearize`);
+  its states are taken as ``x = (V, alpha, q, gamma, h)`` with ``gamma = theta - alpha``; inputs
+  ``u = (delta_e, Phi)``. The altitude must be in the design: without it the loop closed on V and alpha
+  destabilises the altitude mode (measured on the linearised rigid, weak and strong models: a real root
+  of +0.036 1/s), because holding V while the altitude drifts changes the density and the forces;
+* augmented with the integrals of ``e_V = V - V_cmd`` and ``e_alpha = alpha - alpha_cmd``, the gain
+  ``K = control.lqr(A_aug, B_aug, Q, R)``;
+* law: ``u = u_trim - K [V - V_cmd, alpha - alpha_cmd, q, gamma, h - h_cmd, int e_V, int e_alpha]``, with
+  ``u_trim`` the *plant's* trim inputs, so the run starts without a bump; the integrals start at zero. V and
+  alpha are tracked exactly (integral action); the altitude is only held proportionally: an alpha command
+  at fixed V has no level-flight equilibrium at the trim altitude, so the vehicle settles at the altitude
+  where it has one;
+* anti-windup: an integral stops integrating while an actuator it drives is at its limit in the direction
+  the integral pushes (the throttle's limit is the moving ``phi_max`` measurement, the elevator's +-30 deg);
+* it measures only rigid states (V, alpha, q, gamma, h), like the paper's controller.
+
+Weights (Bryson's rule, ``Q_ii = 1 / (largest acceptable value)^2``; choice, settable in the scenario):
+sized to the paper's commands (steps of 50 m/s and 1 deg): V error 10 m/s, alpha error 1 deg, q 5 deg/s,
+gamma 2 deg, altitude error 3 km (the climb a 1 deg alpha step implies is of that size), integral of the V
+error 30 m (10 m/s for 3 s), integral of the alpha error 1 deg s; delta_e 10 deg, Phi 0.3 (about half its
+range). Smaller values (a tighter design: e.g. alpha 0.1 deg, delta_e 5 deg) saturate the elevator on the 1
+deg step and the loop diverges nonlinearly (measured on fig3). No gain scheduling.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar, Literal
+
+import numpy as np
+from pydantic import Field
+
+from ahv._jit import kernel
+from ahv.control.interface import CompiledController, ControllerSetup, R, Y
+from ahv.errors import NONFINITE, OK, ConfigError
+from ahv.tomlfiles import StrictModel
+from ahv.units import DEG
+
+__all__ = ["CHANNELS", "KIND", "LQRConfig", "LQRController", "lqr_kernel"]
+
+KIND = 1
+"""Selector of this controller's kernel in :func:`ahv.control.compiled.controller_step`."""
+N_X = 5
+"""Design states (V, alpha, q, gamma, h)."""
+N_I = 2
+"""Integral states (int e_V, int e_alpha)."""
+DESIGN_STATES = ("V", "alpha", "q", "gamma", "h")
+CHANNELS = ("int_e_V", "int_e_alpha", "delta_e_unsat", "phi_unsat")
+"""Saved channels: the two integrals and the unsaturated commands."""
+CHANNEL_UNITS = ("m", "rad s", "rad", "-")
+# parameter layout: K (2 x 7, row-major), u_trim (2), delta_e limits (2)
+_K = 0
+_U0 = 2 * (N_X + N_I)
+_DE_LIM = _U0 + 2
+N_CP = _DE_LIM + 2
+
+
+class LQRConfig(StrictModel):
+    """Weights of the LQR baseline, as the largest acceptable values (Bryson's rule; units in the names).
+
+    The state weights are ``1 / value^2`` on (V error, alpha error, q, gamma, altitude error, integral of the
+    V error, integral of the alpha error), the input weights ``1 / value^2`` on (delta_e, Phi).
+    """
+
+    type: Literal["lqr"] = "lqr"
+    V_error_m_s: float = Field(10.0, gt=0.0)
+    alpha_error_deg: float = Field(1.0, gt=0.0)
+    q_deg_s: float = Field(5.0, gt=0.0)
+    gamma_deg: float = Field(2.0, gt=0.0)
+    altitude_error_m: float = Field(3000.0, gt=0.0)
+    V_error_integral_m: float = Field(30.0, gt=0.0)
+    alpha_error_integral_deg_s: float = Field(1.0, gt=0.0)
+    delta_e_deg: float = Field(10.0, gt=0.0)
+    phi: float = Field(0.3, gt=0.0)
+
+    def weights(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(Q, R)`` of the augmented design, SI and radians."""
+        q = [
+            self.V_error_m_s, self.alpha_error_deg * DEG, self.q_deg_s * DEG, self.gamma_deg * DEG,
+            self.altitude_error_m, self.V_error_integral_m, self.alpha_error_integral_deg_s * DEG,
+        ]  # fmt: skip
+        r = [self.delta_e_deg * DEG, self.phi]
+        return np.diag(1.0 / np.square(q)), np.diag(1.0 / np.square(r))
+
+    def build(self, setup: ControllerSetup | None = None) -> LQRController:
+        """The controller of this configuration (designed when the simulation prepares it)."""
+        return LQRController(self)
+
+
+def design_matrices(setup: ControllerSetup) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, B)`` of the design states (V, alpha, q, gamma, h) from the rigid model linearised at its trim."""
+    from ahv.analysis.linearize import linearize
+    from ahv.analysis.trim import trim
+
+    op = trim(setup.design, setup.trim.mach, setup.trim.altitude_m)
+    lin = linearize(setup.design, op)
+    names = list(lin.state_names)
+    keep = [names.index(s) for s in ("V", "alpha", "q", "theta", "h")]
+    a = lin.A[np.ix_(keep, keep)]
+    b = lin.B[keep, :]
+    # theta -> gamma = theta - alpha: x_new = T x_old with T = I except row 3 = e_theta - e_alpha
+    t = np.eye(N_X)
+    t[3, 1] = -1.0
+    return t @ a @ np.linalg.inv(t), t @ b
+
+
+class LQRController(CompiledController):
+    """The LQR baseline behind the compiled-controller interface (:mod:`ahv.control.interface`)."""
+
+    kind: ClassVar[int] = KIND
+    name: ClassVar[str] = "lqr"
+    channels: ClassVar[tuple[str, ...]] = CHANNELS
+    channel_units: ClassVar[tuple[str, ...]] = CHANNEL_UNITS
+
+    def __init__(self, config: LQRConfig | None = None) -> None:
+        self.config = config or LQRConfig()
+        self.gain: np.ndarray | None = None
+
+    def design(self, setup: ControllerSetup) -> np.ndarray:
+        """The gain ``K`` (2 x 7) by ``control.lqr`` on the augmented rigid model (module docstring)."""
+        import control
+
+        a, b = design_matrices(setup)
+        a_aug = np.zeros((N_X + N_I, N_X + N_I))
+        a_aug[:N_X, :N_X] = a
+        a_aug[N_X, 0] = 1.0  # d/dt int e_V = e_V
+        a_aug[N_X + 1, 1] = 1.0  # d/dt int e_alpha = e_alpha
+        b_aug = np.vstack([b, np.zeros((N_I, 2))])
+        q, r = self.config.weights()
+        try:
+            k, _, _ = control.lqr(a_aug, b_aug, q, r)
+        except Exception as exc:  # noqa: BLE001 - python-control raises several kinds for a bad design
+            raise ConfigError(f"controller (lqr): no stabilising LQR gain for these weights: {exc}") from exc
+        self.gain = np.asarray(k, dtype=np.float64)
+        return self.gain
+
+    def parameters(self, setup: ControllerSetup) -> np.ndarray:
+        """Parameter vector: ``K`` row-major, the plant's trim inputs, the elevator limits."""
+        from ahv.dynamics.actuators import ActuatorParams
+
+        k = self.design(setup)
+        act = ActuatorParams()
+        cp = np.zeros(N_CP)
+        cp[_K:_U0] = k.ravel()
+        cp[_U0 : _U0 + 2] = setup.trim.u
+        cp[_DE_LIM], cp[_DE_LIM + 1] = act.delta_e_min, act.delta_e_max
+        return cp
+
+    def initial_state(self, setup: ControllerSetup | None = None) -> np.ndarray:
+        """The two integrals, zero."""
+        return np.zeros(N_I)
+
+
+@kernel
+def lqr_kernel(t, y, r, first, cp, c, cdot, cmd, diag):
+    """One sample of the LQR baseline (module docstring); the compiled-controller signature without the
+    design model. Returns ``OK`` or ``NONFINITE``."""
+    e = (y[Y.V] - r[R.V], y[Y.ALPHA] - r[R.ALPHA], y[Y.Q], y[Y.GAMMA], y[Y.H] - r[R.H], c[0], c[1])
+    u_de = cp[_U0]
+    u_ph = cp[_U0 + 1]
+    for j in range(N_X + N_I):
+        u_de -= cp[_K + j] * e[j]
+        u_ph -= cp[_K + N_X + N_I + j] * e[j]
+    if not (math.isfinite(u_de) and math.isfinite(u_ph)):
+        return NONFINITE
+    cmd[0] = u_de
+    cmd[1] = u_ph
+    high_ph, low_ph = u_ph >= y[Y.PHI_MAX], u_ph <= 0.0
+    high_de, low_de = u_de >= cp[_DE_LIM + 1], u_de <= cp[_DE_LIM]
+    for i in range(N_I):
+        rate = e[i]  # d/dt int e_i = e_i
+        push_ph = -cp[_K + N_X + N_I + N_X + i] * rate  # the integral's effect on the Phi command
+        push_de = -cp[_K + N_X + i] * rate
+        wind = (high_ph and push_ph > 0.0) or (low_ph and push_ph < 0.0)
+        wind = wind or (high_de and push_de > 0.0) or (low_de and push_de < 0.0)
+        cdot[i] = 0.0 if wind else rate
+    diag[0], diag[1], diag[2], diag[3] = c[0], c[1], u_de, u_ph
+    return OK
