@@ -71,6 +71,107 @@ def _guard(value, floor):
 
 
 @kernel
+def design_terms(y, cp, fp, dpd, ts, tst, tn, td, tc, work):
+    """The design-model terms of the three loops at the measured state (Eq. (35), (43)-(45)).
+
+    Evaluates the rigid design model (Eq. (33), eta = 0, nominal forces) at the four inputs of Eq. (43)
+    (:func:`ahv.dynamics.eom.design_forces_at`) and forms the affine forms ``V' = F_V + G_V Phi`` (Eq. (44))
+    and ``q' = F_q + G_q delta_e`` (Eq. (45)) and the alpha drift ``f_alpha`` (Eq. (35)). The secant slopes
+    use the actuator positions pushed away from zero by ``cp[CP.DE_SECANT_MIN]`` / ``cp[CP.PHI_SECANT_MIN]``.
+
+    Parameters
+    ----------
+    y : ndarray (N_Y,)
+        Measurements (:class:`ahv.control.interface.Y`).
+    cp : ndarray
+        Controller parameters (:class:`CP`; the secant floors are read).
+    fp, dpd, ts, tst, tn, td, tc : ndarray
+        Force parameters, design-model dynamics parameters and its force-table arrays.
+    work : ndarray (4, 4)
+        Scratch for the four rows of forces.
+
+    Returns
+    -------
+    status : int
+        ``OK`` or the force model's status (the other values are then meaningless).
+    f_v, g_v : float
+        F_V [m/s^2] and G_V [m/s^2 per unit Phi] of Eq. (44).
+    f_q, g_q : float
+        F_q [rad/s^2] and G_q [rad/s^2 per rad] of Eq. (45).
+    f_alpha : float
+        f_alpha [rad/s] of Eq. (35); ``-f_alpha`` is the design model's flight-path rate gamma'.
+    """
+    v, alpha, h = y[Y.V], y[Y.ALPHA], y[Y.H]
+    de = _guard(y[Y.DELTA_E], cp[CP.DE_SECANT_MIN])
+    ph = _guard(y[Y.PHI], cp[CP.PHI_SECANT_MIN])
+    # rows (de, ph), (0, ph), (de, 0), (0, 0); y has the plant state's indices for V, alpha, q, h
+    st = design_forces_at(y, de, ph, fp, dpd, ts, tst, tn, td, tc, work)
+    if st != OK:
+        return st, 0.0, 0.0, 0.0, 0.0, 0.0
+    m, iy, g = dpd[DP.M], dpd[DP.IY], dpd[DP.G]
+    ca = math.cos(alpha)
+    # g_V = (T cos a - D)/m and g_q = M/Iy in the four rows
+    gv0, gv1 = (work[0, 3] * ca - work[0, 1]) / m, (work[1, 3] * ca - work[1, 1]) / m
+    gv2, gv3 = (work[2, 3] * ca - work[2, 1]) / m, (work[3, 3] * ca - work[3, 1]) / m
+    gq0, gq1, gq2, gq3 = work[0, 2] / iy, work[1, 2] / iy, work[2, 2] / iy, work[3, 2] / iy
+    lift1, thrust1 = work[0, 0], work[0, 3]
+    gamma = y[Y.GAMMA]
+    g_v = (gv0 - gv2) / ph  # Eq. (43), relative to zero input
+    f_v = -g * math.sin(gamma) + gv3 + (gv0 - gv1) / de * y[Y.DELTA_E]  # F_V of Eq. (44)
+    g_q = (gq0 - gq1) / de
+    f_q = gq3 + (gq0 - gq2) / ph * y[Y.PHI]  # F_q of Eq. (45)
+    grav = g * math.sin(gamma) if dpd[DP.ALPHA_GRAVITY_PAPER] > 0.5 else g * math.cos(gamma)
+    centripetal = v * math.cos(gamma) / (dpd[DP.R_E] + h)
+    f_alpha = -(lift1 + thrust1 * math.sin(alpha)) / (m * v) + grav / v - centripetal  # Eq. (35)
+    return OK, f_v, g_v, f_q, g_q, f_alpha
+
+
+@kernel
+def attitude_loops(y, a_c, a_c_dot, first, f_alpha, f_q, g_q, cp, c, cdot):
+    """The angle-of-attack loop, the pitch-rate command filter and the pitch-rate loop (Eq. (34)-(40),
+    (50)-(56)) for the alpha command ``a_c`` [rad] and its rate ``a_c_dot`` [rad/s].
+
+    Sets ``c[C.Q_CMD] = q_c`` on the first sample (Eq. (55)) and writes the derivatives of the states
+    ``I_ALPHA, L2_HAT, D_HAT_ALPHA, I_Q, D_HAT_Q, Q_CMD`` (:class:`C`) into ``cdot``.
+
+    Returns
+    -------
+    q_c : float
+        Virtual control of the alpha loop [rad/s] (Eq. (39), or Eq. (21) for the UE variant).
+    de_c : float
+        Elevator command [rad] (Eq. (56)); NaN when G_q vanishes.
+    sig_a, sig_q : float
+        The alpha and pitch-rate surfaces (Eq. (37), (51)) in the controller's error units.
+    """
+    alpha, q = y[Y.ALPHA], y[Y.Q]
+    s = cp[CP.ERROR_SCALE]
+    # alpha loop -> virtual control q_c (Eq. 36-40, or Eq. 20-21 for the UE variant)
+    e_a = s * (alpha - a_c)
+    sig_a = e_a + c[C.I_ALPHA]
+    ue = cp[CP.ALPHA_LAW_UE] > 0.5
+    l2_a = cp[CP.A_L2] if ue else c[C.L2_HAT]
+    d_a = c[C.D_HAT_ALPHA] if ue else 0.0
+    q_c = tsmc_control(s * f_alpha, 1.0, s * a_c_dot, e_a, sig_a, cp[CP.A_K1], cp[CP.A_G1], cp[CP.A_K2],
+                       cp[CP.A_G2], cp[CP.A_L1], l2_a, cp[CP.A_ETA], d_a)  # fmt: skip
+    q_c = q_c / s  # Eq. (39) is Eq. (19) with g = 1: q_c = -[f_alpha - alpha_c' + ...], back in rad/s
+    if first:
+        c[C.Q_CMD] = q_c
+    q_cmd_dot = (q_c - c[C.Q_CMD]) / cp[CP.OMEGA_Q]
+    # pitch-rate loop -> delta_e command (Eq. 50-56)
+    e_q = s * (q - c[C.Q_CMD])
+    sig_q = e_q + c[C.I_Q]
+    de_c = tsmc_control(s * f_q, s * g_q, s * q_cmd_dot, e_q, sig_q, cp[CP.Q_K1], cp[CP.Q_G1], cp[CP.Q_K2],
+                        cp[CP.Q_G2], cp[CP.Q_L1], cp[CP.Q_L2], cp[CP.Q_ETA], c[C.D_HAT_Q])  # fmt: skip
+    cdot[C.I_ALPHA] = surface_rate(e_a, cp[CP.A_K1], cp[CP.A_G1], cp[CP.A_K2], cp[CP.A_G2])
+    cdot[C.I_Q] = surface_rate(e_q, cp[CP.Q_K1], cp[CP.Q_G1], cp[CP.Q_K2], cp[CP.Q_G2])
+    cdot[C.L2_HAT] = 0.0 if ue else cp[CP.A_MU] * abs(sig_a)  # Eq. (40)
+    cdot[C.D_HAT_ALPHA] = cp[CP.A_LAM] * sig_a if ue else 0.0  # Eq. (20) in the alpha loop
+    cdot[C.D_HAT_Q] = cp[CP.Q_LAM] * sig_q  # Eq. (54)
+    cdot[C.Q_CMD] = q_cmd_dot
+    return q_c, de_c, sig_a, sig_q
+
+
+@kernel
 def controller_kernel(t, y, r, first, cp, c, cdot, cmd, diag, fp, dpd, ts, tst, tn, td, tc, work):
     """One sample of the Section 4 controller (the compiled-controller signature of
     :func:`ahv.control.compiled.controller_step`).
@@ -108,48 +209,14 @@ def controller_kernel(t, y, r, first, cp, c, cdot, cmd, diag, fp, dpd, ts, tst, 
     int
         ``OK``, a force-model status, or ``NONFINITE`` when a control effectiveness vanishes.
     """
-    v, alpha, q, h = y[Y.V], y[Y.ALPHA], y[Y.Q], y[Y.H]
-    de = _guard(y[Y.DELTA_E], cp[CP.DE_SECANT_MIN])
-    ph = _guard(y[Y.PHI], cp[CP.PHI_SECANT_MIN])
-    # rows (de, ph), (0, ph), (de, 0), (0, 0); y has the plant state's indices for V, alpha, q, h
-    st = design_forces_at(y, de, ph, fp, dpd, ts, tst, tn, td, tc, work)
+    st, f_v, g_v, f_q, g_q, f_alpha = design_terms(y, cp, fp, dpd, ts, tst, tn, td, tc, work)
     if st != OK:
         return st
-    m, iy, g = dpd[DP.M], dpd[DP.IY], dpd[DP.G]
-    ca = math.cos(alpha)
-    # g_V = (T cos a - D)/m and g_q = M/Iy in the four rows
-    gv0, gv1 = (work[0, 3] * ca - work[0, 1]) / m, (work[1, 3] * ca - work[1, 1]) / m
-    gv2, gv3 = (work[2, 3] * ca - work[2, 1]) / m, (work[3, 3] * ca - work[3, 1]) / m
-    gq0, gq1, gq2, gq3 = work[0, 2] / iy, work[1, 2] / iy, work[2, 2] / iy, work[3, 2] / iy
-    lift1, thrust1 = work[0, 0], work[0, 3]
-    gamma = y[Y.GAMMA]
-    g_v = (gv0 - gv2) / ph  # Eq. (43), relative to zero input
-    f_v = -g * math.sin(gamma) + gv3 + (gv0 - gv1) / de * y[Y.DELTA_E]  # F_V of Eq. (44)
-    g_q = (gq0 - gq1) / de
-    f_q = gq3 + (gq0 - gq2) / ph * y[Y.PHI]  # F_q of Eq. (45)
-    grav = g * math.sin(gamma) if dpd[DP.ALPHA_GRAVITY_PAPER] > 0.5 else g * math.cos(gamma)
-    centripetal = v * math.cos(gamma) / (dpd[DP.R_E] + h)
-    f_alpha = -(lift1 + thrust1 * math.sin(alpha)) / (m * v) + grav / v - centripetal  # Eq. (35)
-    v_c, v_c_dot, a_c, a_c_dot = r[R.V], r[R.V_DOT], r[R.ALPHA], r[R.ALPHA_DOT]
-
+    q_c, de_c, sig_a, sig_q = attitude_loops(y, r[R.ALPHA], r[R.ALPHA_DOT], first, f_alpha, f_q, g_q, cp, c,
+                                             cdot)  # fmt: skip
+    v_c, v_c_dot = r[R.V], r[R.V_DOT]
+    v = y[Y.V]
     s = cp[CP.ERROR_SCALE]
-    # alpha loop -> virtual control q_c (Eq. 36-40, or Eq. 20-21 for the UE variant)
-    e_a = s * (alpha - a_c)
-    sig_a = e_a + c[C.I_ALPHA]
-    ue = cp[CP.ALPHA_LAW_UE] > 0.5
-    l2_a = cp[CP.A_L2] if ue else c[C.L2_HAT]
-    d_a = c[C.D_HAT_ALPHA] if ue else 0.0
-    q_c = tsmc_control(s * f_alpha, 1.0, s * a_c_dot, e_a, sig_a, cp[CP.A_K1], cp[CP.A_G1], cp[CP.A_K2],
-                       cp[CP.A_G2], cp[CP.A_L1], l2_a, cp[CP.A_ETA], d_a)  # fmt: skip
-    q_c = q_c / s  # Eq. (39) is Eq. (19) with g = 1: q_c = -[f_alpha - alpha_c' + ...], back in rad/s
-    if first:
-        c[C.Q_CMD] = q_c
-    q_cmd_dot = (q_c - c[C.Q_CMD]) / cp[CP.OMEGA_Q]
-    # pitch-rate loop -> delta_e command (Eq. 50-56)
-    e_q = s * (q - c[C.Q_CMD])
-    sig_q = e_q + c[C.I_Q]
-    de_c = tsmc_control(s * f_q, s * g_q, s * q_cmd_dot, e_q, sig_q, cp[CP.Q_K1], cp[CP.Q_G1], cp[CP.Q_K2],
-                        cp[CP.Q_G2], cp[CP.Q_L1], cp[CP.Q_L2], cp[CP.Q_ETA], c[C.D_HAT_Q])  # fmt: skip
     # velocity loop -> Phi command (Eq. 46-49)
     e_v = v - v_c
     sig_v = e_v + c[C.I_V]
@@ -160,12 +227,6 @@ def controller_kernel(t, y, r, first, cp, c, cdot, cmd, diag, fp, dpd, ts, tst, 
     cmd[0] = de_c
     cmd[1] = phi_c
     cdot[C.I_V] = surface_rate(e_v, cp[CP.V_K1], cp[CP.V_G1], cp[CP.V_K2], cp[CP.V_G2])
-    cdot[C.I_ALPHA] = surface_rate(e_a, cp[CP.A_K1], cp[CP.A_G1], cp[CP.A_K2], cp[CP.A_G2])
-    cdot[C.I_Q] = surface_rate(e_q, cp[CP.Q_K1], cp[CP.Q_G1], cp[CP.Q_K2], cp[CP.Q_G2])
-    cdot[C.L2_HAT] = 0.0 if ue else cp[CP.A_MU] * abs(sig_a)  # Eq. (40)
-    cdot[C.D_HAT_ALPHA] = cp[CP.A_LAM] * sig_a if ue else 0.0  # Eq. (20) in the alpha loop
-    cdot[C.D_HAT_Q] = cp[CP.Q_LAM] * sig_q  # Eq. (54)
-    cdot[C.Q_CMD] = q_cmd_dot
     # the saved channels (CHANNELS), the states before this sample's update
     diag[0], diag[1], diag[2], diag[3] = q_c, c[C.Q_CMD], sig_v, sig_a / s
     diag[4], diag[5], diag[6], diag[7] = sig_q / s, c[C.L2_HAT], c[C.D_HAT_ALPHA], c[C.D_HAT_Q]

@@ -3,25 +3,31 @@
 numba reuses its disk cache only when every called function is statically known (a kernel passed as an
 argument recompiles in every process), so the simulation calls one dispatcher, :func:`controller_step`,
 which branches to the kernel of the controller's ``kind``: the paper's controller
-(:mod:`ahv.control.ptsmc`, kernel :func:`ahv.control.ahv_loops.controller_kernel`) and the LQR baseline
-(:mod:`ahv.control.lqr`). Adding a built-in: a kernel with this signature (unused arguments allowed), a
-:class:`~ahv.control.interface.CompiledController` subclass with a new ``kind``, a branch here and an entry
-in :data:`CONFIGS`.
+(:mod:`ahv.control.ptsmc`, kernel :func:`ahv.control.ahv_loops.controller_kernel`), the LQR baseline
+(:mod:`ahv.control.lqr`) and ``ptsmc_plus`` (:mod:`ahv.control.ptsmc_plus`, kernel
+:func:`ahv.control.plus_loops.plus_kernel`). Adding a built-in: a kernel with this signature (unused
+arguments allowed), a :class:`~ahv.control.interface.CompiledController` subclass with a new ``kind``, a
+branch here and an entry in :data:`CONFIGS`.
 """
 
 from __future__ import annotations
 
 from ahv._jit import kernel
-from ahv.control import lqr, ptsmc
+from ahv.control import lqr, ptsmc, ptsmc_plus
 from ahv.control.ahv_loops import controller_kernel
 from ahv.control.lqr import lqr_kernel
+from ahv.control.plus_loops import plus_kernel
 from ahv.errors import NONFINITE
 
 __all__ = ["CONFIGS", "CONTROLLERS", "controller_step"]
 
-CONFIGS = {"ptsmc": ptsmc.PTSMCConfig, "lqr": lqr.LQRConfig}
+CONFIGS = {"ptsmc": ptsmc.PTSMCConfig, "lqr": lqr.LQRConfig, "ptsmc_plus": ptsmc_plus.PTSMCPlusConfig}
 """Scenario ``[controller] type`` -> configuration model of each built-in compiled controller."""
-CONTROLLERS = {"ptsmc": ptsmc.PaperController, "lqr": lqr.LQRController}
+CONTROLLERS = {
+    "ptsmc": ptsmc.PaperController,
+    "lqr": lqr.LQRController,
+    "ptsmc_plus": ptsmc_plus.PlusController,
+}
 """Scenario ``[controller] type`` -> the built-in compiled controller's class (its channels and units)."""
 
 
@@ -32,7 +38,7 @@ def controller_step(kind, t, y, r, first, cp, c, cdot, cmd, diag, fp, dpd, ts, t
     Parameters
     ----------
     kind : int
-        The controller (``ptsmc.KIND``, ``lqr.KIND``).
+        The controller (``ptsmc.KIND``, ``lqr.KIND``, ``ptsmc_plus.KIND``).
     t : float
         Time [s].
     y, r : ndarray
@@ -57,4 +63,6 @@ def controller_step(kind, t, y, r, first, cp, c, cdot, cmd, diag, fp, dpd, ts, t
         return controller_kernel(t, y, r, first, cp, c, cdot, cmd, diag, fp, dpd, ts, tst, tn, td, tc, work)
     if kind == lqr.KIND:
         return lqr_kernel(t, y, r, first, cp, c, cdot, cmd, diag)
+    if kind == ptsmc_plus.KIND:
+        return plus_kernel(t, y, r, first, cp, c, cdot, cmd, diag, fp, dpd, ts, tst, tn, td, tc, work)
     return NONFINITE

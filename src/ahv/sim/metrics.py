@@ -34,6 +34,20 @@ final command, ``Delta = y_f - y0`` the commanded change):
   drift gives ~0. It grows with the time the beams ring, so a growing oscillation shows up as large energy
   concentrated late in the run.
 
+* **altitude** (a controller with an altitude loop): ``h_error_max_m`` = max |h - h_cmd| over the record,
+  ``h_error_max_from_30s_m`` the same from ``h_from_s`` (30 s) on [m].
+* **command excess** (windup): ``phi_cmd_excess_max`` = max over the record of the throttle command's
+  distance outside its range, ``max(phi_cmd - phi_limit, phi_min - phi_cmd)`` [-] (negative: always
+  inside), with ``phi_limit`` the limit at each sample (the ``phi_limit`` channel); ``phi_cmd_excess_time_s``
+  the time with ``phi_cmd > phi_limit`` (the paper's "exceed[s] the ... saturation value ... for a long
+  time", Section 5); ``delta_e_cmd_excess_deg`` = max(|delta_e_cmd| beyond +-30 deg, 0) [deg].
+* **flexible-mode growth**: ``eta_oscillation_growth`` = max over eta_f, eta_a of
+  ``(rms_late + floor) / (rms_mid + floor)``, the RMS of ``eta - LP(eta)`` (the oscillatory part above) over
+  the last quarter of the record (less its last ``3 / eta_cutoff_hz`` seconds, the filter's end transient)
+  and over its second quarter, ``floor = 1e-4`` (eta units: far below any
+  excited oscillation -- fig3 moves eta by ~1 -- so that two numerically quiet windows give ~1). A decaying
+  or steady oscillation gives <= ~1, one that doubles its amplitude between the windows 2.
+
 A metric whose channels are missing, or that is undefined (e.g. ``Delta = 0`` for a rise time, too few
 samples for the filter), is ``NaN``. ``status`` is the result's status.
 
@@ -91,6 +105,12 @@ METRIC_UNITS: dict[str, str] = {
     "eta_a_peak": "-",
     "eta_f_oscillatory_energy": "s",
     "eta_a_oscillatory_energy": "s",
+    "eta_oscillation_growth": "-",
+    "h_error_max_m": "m",
+    "h_error_max_from_30s_m": "m",
+    "phi_cmd_excess_max": "-",
+    "phi_cmd_excess_time_s": "s",
+    "delta_e_cmd_excess_deg": "deg",
     "status": "",
 }
 """Unit of every key :func:`compute_metrics` returns (``eta`` is dimensionless in the state layout)."""
@@ -198,6 +218,29 @@ def _oscillatory_energy(t: np.ndarray, eta: np.ndarray, cutoff_hz: float) -> flo
     return float(_trapezoid((eta - slow) ** 2, t))
 
 
+ETA_GROWTH_FLOOR = 1e-4
+"""Floor [eta units] added to both RMS values of ``eta_oscillation_growth`` (module docstring)."""
+GROWTH_EDGE_PERIODS = 3.0
+"""The late window of ``eta_oscillation_growth`` ends this many cutoff periods (6 s at 0.5 Hz) before the
+record does: the forward-backward filter's end transient (measured on fig4: ~1e-3 in the last 10 s against
+~1e-5 before) is not an oscillation of the vehicle."""
+
+
+def _oscillation_growth(t: np.ndarray, eta: np.ndarray, cutoff_hz: float) -> float:
+    """``(rms_late + floor) / (rms_mid + floor)`` of the oscillatory part of ``eta`` (module docstring)."""
+    dt = float(np.median(np.diff(t)))
+    if not (dt > 0.0 and np.all(np.isfinite(eta))) or cutoff_hz >= 0.45 / dt or eta.size <= max(PADLEN, 8):
+        return _NAN
+    fast = eta - filtfilt_lowpass(eta, cutoff_hz, 1.0 / dt)
+    n = eta.size
+    edge = math.ceil(GROWTH_EDGE_PERIODS / (cutoff_hz * dt))  # the zero-phase filter's end transient
+    if n - edge < 3 * n // 4 + 8:
+        return _NAN
+    mid, late = fast[n // 4 : n // 2], fast[3 * n // 4 : n - edge]
+    rms_mid, rms_late = float(np.sqrt(np.mean(mid**2))), float(np.sqrt(np.mean(late**2)))
+    return (rms_late + ETA_GROWTH_FLOOR) / (rms_mid + ETA_GROWTH_FLOOR)
+
+
 def compute_metrics(
     result: SimResult,
     band_fraction: float = 0.02,
@@ -206,6 +249,7 @@ def compute_metrics(
     V_band_m_s: float = 1.0,
     alpha_band_deg: float = 0.05,
     eta_cutoff_hz: float = 0.5,
+    h_from_s: float = 30.0,
 ) -> dict[str, Any]:
     """Tracking, effort, saturation and flexible-mode metrics of one run (definitions: module docstring).
 
@@ -213,7 +257,7 @@ def compute_metrics(
     ----------
     result : SimResult
         The run (complete or partial); uses the channels ``V, V_cmd, alpha, alpha_cmd, delta_e,
-        delta_e_dot, phi, phi_dot, eta_f, eta_a`` where present.
+        delta_e_dot, phi, phi_dot, eta_f, eta_a, h, h_cmd, phi_cmd, phi_limit, delta_e_cmd`` where present.
     band_fraction : float, default 0.02
         Settling band of ``V_settling_time_s`` as a fraction of the commanded change.
     actuators : ActuatorParams, optional
@@ -224,6 +268,8 @@ def compute_metrics(
         Absolute band [deg] of ``alpha_settling_time_s``.
     eta_cutoff_hz : float, default 0.5
         Low-pass cutoff [Hz] separating the oscillatory part of ``eta_f``, ``eta_a``.
+    h_from_s : float, default 30
+        Start [s] of the window of ``h_error_max_from_30s_m`` (the key keeps its name).
 
     Returns
     -------
@@ -275,11 +321,30 @@ def compute_metrics(
                 t, np.abs(rate) >= (1.0 - RATE_TOLERANCE) * rate_max
             )
 
+    growth = []
     for name in ("eta_f", "eta_a"):
         eta = _channel(result, name)
         if eta is not None:
             out[f"{name}_peak"] = float(np.max(np.abs(eta - eta[0])))
             out[f"{name}_oscillatory_energy"] = _oscillatory_energy(t, eta, eta_cutoff_hz)
+            growth.append(_oscillation_growth(t, eta, eta_cutoff_hz))
+    if growth:
+        out["eta_oscillation_growth"] = float(max(growth))
+
+    h, h_cmd = _channel(result, "h"), _channel(result, "h_cmd")
+    if h is not None and h_cmd is not None:
+        err = np.abs(h - h_cmd)
+        out["h_error_max_m"] = float(np.max(err))
+        late = t >= h_from_s
+        out["h_error_max_from_30s_m"] = float(np.max(err[late])) if np.any(late) else _NAN
+    phi_cmd, phi_limit = _channel(result, "phi_cmd"), _channel(result, "phi_limit")
+    if phi_cmd is not None and phi_limit is not None:
+        out["phi_cmd_excess_max"] = float(np.max(np.maximum(phi_cmd - phi_limit, act.phi_min - phi_cmd)))
+        out["phi_cmd_excess_time_s"] = _time_where(t, phi_cmd > phi_limit)
+    de_cmd = _channel(result, "delta_e_cmd")
+    if de_cmd is not None:
+        beyond = np.maximum(de_cmd - act.delta_e_max, act.delta_e_min - de_cmd)
+        out["delta_e_cmd_excess_deg"] = max(0.0, float(np.max(beyond))) / DEG
 
     out["status"] = result.status
     return out

@@ -58,6 +58,7 @@ from pydantic import (
 
 from ahv.control.lqr import LQRConfig
 from ahv.control.ptsmc import LOOPS, PTSMCConfig
+from ahv.control.ptsmc_plus import PTSMCPlusConfig, check_scenario
 from ahv.control.smc import GAIN_FIELDS, GAIN_RANGES
 from ahv.control.user import PythonControllerConfig
 from ahv.errors import ConfigError
@@ -269,9 +270,11 @@ class Commands(_Model):
 
 
 # --- controller ---------------------------------------------------------------------------------------------
-ControllerSpec = Annotated[PTSMCConfig | LQRConfig | PythonControllerConfig, Field(discriminator="type")]
+ControllerSpec = Annotated[
+    PTSMCConfig | PTSMCPlusConfig | LQRConfig | PythonControllerConfig, Field(discriminator="type")
+]
 """A scenario's ``[controller]`` table: its ``type`` (default ``"ptsmc"``, the paper's) selects the model."""
-CONTROLLER_TYPES = ("ptsmc", "lqr", "python")
+CONTROLLER_TYPES = ("ptsmc", "ptsmc_plus", "lqr", "python")
 
 
 # --- perturbation and disturbance ---------------------------------------------------------------------------
@@ -364,10 +367,12 @@ class Scenario(_Model):
         Fixed RK4 step [s], in (0, 0.01].
     save_rate_hz : float
         Saved-sample rate [Hz]; ``1 / (dt_s * save_rate_hz)`` must be an integer (the decimation).
-    controller : PTSMCConfig | LQRConfig | PythonControllerConfig
+    controller : PTSMCConfig | PTSMCPlusConfig | LQRConfig | PythonControllerConfig
         The ``[controller]`` table; its ``type`` selects the controller: ``"ptsmc"`` (the paper's, the
         default, :class:`ahv.control.ptsmc.PTSMCConfig`), ``"lqr"`` (the baseline,
-        :class:`ahv.control.lqr.LQRConfig`) or ``"python"`` (a user's class,
+        :class:`ahv.control.lqr.LQRConfig`), ``"ptsmc_plus"`` (the paper's loops with a saturation-aware
+        velocity reference and an altitude hold, beyond the paper,
+        :class:`ahv.control.ptsmc_plus.PTSMCPlusConfig`) or ``"python"`` (a user's class,
         :class:`ahv.control.user.PythonControllerConfig`).
     commands, perturbation, disturbance, plant, initial_offset
         See :class:`Commands`, :class:`Perturbation`, :class:`Disturbance`, :class:`Plant`,
@@ -409,6 +414,8 @@ class Scenario(_Model):
             )
         if self.duration_s < self.dt_s:
             raise ValueError(f"duration_s={self.duration_s:g} must be >= dt_s={self.dt_s:g}")
+        if self.controller.type == "ptsmc_plus":
+            check_scenario(self)
         return self
 
     @property
