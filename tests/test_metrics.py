@@ -203,3 +203,45 @@ def test_filter_and_trapezoid_are_scipys():
         np.testing.assert_allclose(filtfilt_lowpass(x, fc, fs), sosfiltfilt(sos, x), rtol=1e-10, atol=1e-12)
         t = np.cumsum(rng.uniform(0.5, 1.5, n))
         assert _trapezoid(x, t) == pytest.approx(trapezoid(x, t), rel=1e-13)
+
+
+# --- altitude error, command excess, flexible-mode growth (ptsmc_plus criteria) -----------------------------
+def test_altitude_error_and_command_excess_on_known_signals():
+    t = np.linspace(0.0, 100.0, 10_001)
+    h_cmd = np.full_like(t, 26_000.0)
+    h = h_cmd + 40.0 * np.exp(-t / 10.0) * np.cos(t)  # peak 40 m at t = 0; after 30 s at most 40 e^-3
+    phi_limit = np.full_like(t, 0.55)
+    phi_cmd = np.where((t >= 10.0) & (t < 25.0), 0.58, 0.3)  # 0.03 above the limit for 15 s
+    de_cmd = np.where(t > 50.0, 32.0 * DEG, 0.0)  # 2 deg beyond the +30 deg stop
+    r = SimResult(
+        t, {"h": h, "h_cmd": h_cmd, "phi_cmd": phi_cmd, "phi_limit": phi_limit, "delta_e_cmd": de_cmd}
+    )
+    m = compute_metrics(r)
+    assert m["h_error_max_m"] == pytest.approx(40.0, rel=1e-12)
+    late = np.abs(h - h_cmd)[t >= 30.0]
+    assert m["h_error_max_from_30s_m"] == pytest.approx(float(np.max(late)), rel=1e-12)
+    assert m["h_error_max_from_30s_m"] <= 40.0 * math.exp(-3.0)
+    assert m["phi_cmd_excess_max"] == pytest.approx(0.03, rel=1e-9)
+    assert m["phi_cmd_excess_time_s"] == pytest.approx(15.0, abs=0.011)  # sample-and-hold at 10 ms
+    assert m["delta_e_cmd_excess_deg"] == pytest.approx(2.0, rel=1e-9)
+    below = compute_metrics(SimResult(t, {"phi_cmd": np.full_like(t, -0.1), "phi_limit": phi_limit}))
+    assert below["phi_cmd_excess_max"] == pytest.approx(0.1, rel=1e-12)  # 0.1 below Phi = 0
+
+
+@pytest.mark.parametrize("k", [0.0, 0.02])
+def test_eta_oscillation_growth_of_an_exponentially_growing_sine(k):
+    # eta = A exp(k t) sin(2 pi 5 t): at 5 Hz the 0.5 Hz low-pass removes nothing measurable (|H|^2 = 1e-4),
+    # so the RMS^2 over [a, b] is A^2 / 2 * (exp(2 k b) - exp(2 k a)) / (2 k (b - a)) (A^2 / 2 for k = 0)
+    t = np.linspace(0.0, 160.0, 16_001)
+    amp = 0.05
+    eta = amp * np.exp(k * t) * np.sin(2.0 * math.pi * 5.0 * t)
+
+    def rms(a, b):
+        if k == 0.0:
+            return amp / math.sqrt(2.0)
+        return amp * math.sqrt((math.exp(2 * k * b) - math.exp(2 * k * a)) / (4 * k * (b - a)))
+
+    floor = 1e-4
+    expected = (rms(120.0, 154.0) + floor) / (rms(40.0, 80.0) + floor)  # last quarter less 6 s; second
+    m = compute_metrics(SimResult(t, {"eta_f": eta, "eta_a": 0.0 * eta}))
+    assert m["eta_oscillation_growth"] == pytest.approx(expected, rel=2e-3)

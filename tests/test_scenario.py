@@ -20,7 +20,9 @@ from ahv.sim.scenario import (
 )
 from ahv.units import DEG
 
-BUILTINS = ("fig2a", "fig2b", "fig2c", "fig3", "fig4")
+BUILTINS = ("climb-accelerate", "fig2a", "fig2b", "fig2c", "fig3", "fig3-plus", "fig4", "fig4-plus")
+PAPER_BUILTINS = ("fig2a", "fig2b", "fig2c", "fig3", "fig4")
+"""The paper's Section 5 scenarios (the others fly ptsmc_plus, beyond the paper: tests/test_ptsmc_plus.py)."""
 
 
 def write(tmp_path, text, name="s.toml"):
@@ -45,6 +47,13 @@ def test_list_scenarios_names_and_descriptions():
 
 
 @pytest.mark.parametrize("name", BUILTINS)
+def test_every_builtin_round_trips_through_toml(name):
+    s = load_scenario(name)
+    assert s.name == name
+    assert Scenario.from_toml_string(s.to_toml()) == s
+
+
+@pytest.mark.parametrize("name", PAPER_BUILTINS)
 def test_builtin_loads_and_round_trips_through_toml(name):
     s = load_scenario(name)
     assert s.name == name

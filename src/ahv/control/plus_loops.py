@@ -30,7 +30,11 @@ the paper's loops -- the design-model terms (:func:`~ahv.control.ahv_loops.desig
    uncertainty compensation (the Eq. (21) form); anti-windup: the surface integral of Eq. (47) stops while
    the Phi command is at or beyond ``[0, phi_max]`` and the integral pushes it further out.
 4. **Altitude loop.** ``gamma_cmd = (h_cmd' - k_h (h - h_cmd)) / V`` limited to ``+-gamma_max``
-   (``h' = V sin gamma``); the alpha command ``alpha_I - k_gamma (gamma - gamma_cmd)`` with the integral
+   (``h' = V sin gamma``), then rate-limited to ``gamma_rate_max`` (a first-order filter of time constant
+   ``tau_gamma`` whose rate is clipped: the flight path turns only through alpha, and at hypersonic speed
+   the lift slope per unit mass and speed, ``Z_alpha = L_alpha / (m V)``, is small -- 0.074 1/s at the
+   M 8 / 26 km trim, the rigid model linearised -- so a fast flight-path change needs degrees of alpha and
+   saturates the elevator); the alpha command ``alpha_I - k_gamma (gamma - gamma_cmd)`` with the integral
    ``alpha_I' = -k_I (gamma - gamma_cmd)`` (it starts at the trim angle of attack and carries the angle the
    vehicle needs for level flight as V changes), clamped to ``[alpha_min, alpha_max]`` (anti-windup: the
    integral stops at the limits), then a first-order filter of time constant ``tau_alpha`` whose output and
@@ -69,6 +73,8 @@ class PP(IntEnum):
     TAU_J = N_CP + 10  # jerk filter of the reference's acceleration [s] (0: none)
     LEAD_MAX = N_CP + 11  # largest lag of V behind V_ref before the reference waits [m/s]
     OBS_OMEGA = N_CP + 12  # observer bandwidth [rad/s]
+    GAMMA_RATE_MAX = N_CP + 13  # flight-path command rate limit [rad/s]
+    TAU_GAMMA = N_CP + 14  # flight-path command filter [s]
 
 
 N_PP = N_CP + len(PP)
@@ -83,6 +89,7 @@ class PC(IntEnum):
     D_HAT_V = N_C + 3  # observer's acceleration correction [m/s^2]
     ALPHA_I = N_C + 4  # flight-path loop integral (the level-flight alpha) [rad]
     ALPHA_F = N_C + 5  # filtered alpha command [rad]
+    GAMMA_F = N_C + 6  # rate-limited flight-path command [rad]
 
 
 N_PC = N_C + len(PC)
@@ -163,9 +170,11 @@ def plus_kernel(t, y, r, first, cp, c, cdot, cmd, diag, fp, dpd, ts, tst, tn, td
     cdot[C.I_V] = 0.0 if windup else rate_v
     # 4. altitude loop -> alpha command
     if cp[PP.ALTITUDE_LOOP] > 0.5:
-        gamma_c = _clip(
-            (r[R.H_DOT] - cp[PP.K_H] * (y[Y.H] - r[R.H])) / v, -cp[PP.GAMMA_MAX], cp[PP.GAMMA_MAX]
-        )
+        g_max = cp[PP.GAMMA_MAX]
+        gamma_raw = _clip((r[R.H_DOT] - cp[PP.K_H] * (y[Y.H] - r[R.H])) / v, -g_max, g_max)
+        gamma_c = c[PC.GAMMA_F]
+        g_rate = cp[PP.GAMMA_RATE_MAX]
+        cdot[PC.GAMMA_F] = _clip((gamma_raw - gamma_c) / cp[PP.TAU_GAMMA], -g_rate, g_rate)
         e_g = y[Y.GAMMA] - gamma_c
         a_lim_lo, a_lim_hi = cp[PP.ALPHA_MIN], cp[PP.ALPHA_MAX]
         c[PC.ALPHA_I] = _clip(c[PC.ALPHA_I], a_lim_lo, a_lim_hi)
@@ -185,6 +194,7 @@ def plus_kernel(t, y, r, first, cp, c, cdot, cmd, diag, fp, dpd, ts, tst, tn, td
         a_c, a_c_dot = r[R.ALPHA], r[R.ALPHA_DOT]
         cdot[PC.ALPHA_I] = 0.0
         cdot[PC.ALPHA_F] = 0.0
+        cdot[PC.GAMMA_F] = 0.0
     q_c, de_c, sig_a, sig_q = attitude_loops(y, a_c, a_c_dot, first, f_alpha, f_q, g_q, cp, c, cdot)
     if not (math.isfinite(de_c) and math.isfinite(phi_c) and math.isfinite(q_c)):
         return NONFINITE

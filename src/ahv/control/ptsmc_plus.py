@@ -36,6 +36,9 @@ __all__ = ["KIND", "PTSMCPlusConfig", "PlusController"]
 
 KIND = 2
 """Selector of this controller's kernel in :func:`ahv.control.compiled.controller_step`."""
+GAMMA_FILTER_S = 0.5
+"""Time constant [s] of the flight-path command's rate-limited filter (choice: well inside the flight-path
+loop's ~3 s, so that below the rate limit the filter only smooths the altitude loop's output)."""
 
 
 class PTSMCPlusConfig(PTSMCConfig):
@@ -51,6 +54,8 @@ class PTSMCPlusConfig(PTSMCConfig):
         ``k_h`` [1/s] of ``gamma_cmd = (h_cmd' - k_h (h - h_cmd)) / V``: the altitude error's time constant.
     gamma_max_deg : float, default 1.5
         Flight-path command limit [deg] (+-), in (0, 10].
+    gamma_rate_max_deg_s : float, default 0.2
+        Rate limit of the flight-path command [deg/s], > 0.
     gamma_gain : float, default 4
         ``k_gamma`` [deg of alpha per deg of flight-path error].
     gamma_integral_gain_1_s : float, default 0.3
@@ -81,6 +86,7 @@ class PTSMCPlusConfig(PTSMCConfig):
     altitude_loop: bool = True
     altitude_gain_1_s: float = Field(0.1, gt=0.0)
     gamma_max_deg: float = Field(1.5, gt=0.0, le=10.0)
+    gamma_rate_max_deg_s: float = Field(0.2, gt=0.0)
     gamma_gain: float = Field(4.0, gt=0.0)
     gamma_integral_gain_1_s: float = Field(0.3, ge=0.0)
     alpha_min_deg: float = Field(-1.0, ge=-5.0, le=10.0)
@@ -155,11 +161,14 @@ class PlusController(CompiledController):
         cp[PP.TAU_J] = cfg.reference_jerk_time_constant_s
         cp[PP.LEAD_MAX] = cfg.reference_lead_max_m_s
         cp[PP.OBS_OMEGA] = cfg.observer_bandwidth_rad_s
+        cp[PP.GAMMA_RATE_MAX] = cfg.gamma_rate_max_deg_s * DEG
+        cp[PP.TAU_GAMMA] = GAMMA_FILTER_S
         return cp
 
     def initial_state(self, setup: ControllerSetup | None = None) -> np.ndarray:
         """Initial states: the paper controller's, then V_ref, A_ref = 0, V_hat, d_hat (set by the first
-        sample), the alpha integral and the alpha filter at the trim angle of attack."""
+        sample), the alpha integral and the alpha filter at the trim angle of attack, the flight-path
+        command at zero (level flight)."""
         c0 = np.zeros(N_PC)
         c0[: PC.V_REF] = PaperController(self.config).initial_state(setup)
         alpha0 = self._trim_alpha(setup)

@@ -26,6 +26,10 @@ Built-in scenarios (``src/ahv/data/scenarios/*.toml``, listed by :func:`list_sce
     Paper Fig. 2: the ``fig3`` commands with the parameter-adaptive alpha law (a) and the
     uncertainty-estimation alpha law with a large (b, lambda = 5) and a small (c, lambda = 0.05) learning
     gain. The paper gives no lambda values; these show the behaviours it describes (overshoot; slow tail).
+``fig3-plus`` / ``fig4-plus`` / ``climb-accelerate``
+    Beyond the paper, flown by ``ptsmc_plus`` (:mod:`ahv.control.ptsmc_plus`) with the altitude held:
+    fig3's and fig4's dV = +50 m/s (fig4-plus 150 s), and dV = +100 m/s with dh = +500 m from the
+    M 8 / 26 km trim (150 s).
 
 Examples
 --------
@@ -489,7 +493,7 @@ def list_scenarios() -> dict[str, str]:
     Examples
     --------
     >>> sorted(list_scenarios())
-    ['fig2a', 'fig2b', 'fig2c', 'fig3', 'fig4']
+    ['climb-accelerate', 'fig2a', 'fig2b', 'fig2c', 'fig3', 'fig3-plus', 'fig4', 'fig4-plus']
     """
     return {name: load_scenario(name).description for name in sorted(_builtin_files())}
 
