@@ -9,6 +9,7 @@ Prints one JSON line::
 
     python benchmarks/bench_campaign.py                  # 100 and 1000 runs, 2 workers
     python benchmarks/bench_campaign.py --runs 100 300   # shorter
+    python benchmarks/bench_campaign.py --campaign fig4-mc-plus --runs 1000   # ptsmc_plus (150 s runs)
 
 Keys: per size ``runs_<N>`` with ``wall_s`` (driver, end to end), ``runs_phase_s`` (first to last
 finished run), ``per_run_worker_s`` (median time of one run inside a worker), ``ideal_s`` (median x N /
@@ -68,12 +69,12 @@ class _Clock:
         pass
 
 
-def child(runs: int, workers: int, out: Path) -> dict:
+def child(runs: int, workers: int, out: Path, campaign: str = "fig4-mc") -> dict:
     from ahv.campaign import ProcessPoolExecutor, run_campaign
 
     clock = _Clock()
     t0 = time.perf_counter()
-    result = run_campaign("fig4-mc", out, runs=runs, executor=ProcessPoolExecutor(workers), progress=clock)
+    result = run_campaign(campaign, out, runs=runs, executor=ProcessPoolExecutor(workers), progress=clock)
     wall = time.perf_counter() - t0
     maxrss_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     import csv
@@ -98,13 +99,21 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, nargs="+", default=[100, 1000])
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument(
+        "--campaign", default="fig4-mc", help="fig4-mc, or fig4-mc-plus (ptsmc_plus, 150 s runs)"
+    )
     parser.add_argument("--child", type=int, help=argparse.SUPPRESS)
     parser.add_argument("--out", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child is not None:
-        print(json.dumps(child(args.child, args.workers, args.out)))
+        print(json.dumps(child(args.child, args.workers, args.out, args.campaign)))
         return
-    report: dict = {"benchmark": "campaign", "campaign": "fig4-mc", "workers": args.workers, "target_s": 240}
+    report: dict = {
+        "benchmark": "campaign",
+        "campaign": args.campaign,
+        "workers": args.workers,
+        "target_s": 240,
+    }
     report["load_average"] = [round(x, 2) for x in os.getloadavg()]
     with tempfile.TemporaryDirectory(prefix="ahv-bench-campaign-") as tmp:
         for n in args.runs:
@@ -118,6 +127,8 @@ def main() -> None:
                 str(args.workers),
                 "--out",
                 str(out),
+                "--campaign",
+                args.campaign,
             ]
             r = subprocess.run(cmd, capture_output=True, text=True, check=True)
             report[f"runs_{n}"] = json.loads(r.stdout.strip().splitlines()[-1])

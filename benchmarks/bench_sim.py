@@ -6,7 +6,8 @@ the kernel) stepped by scipy's ``solve_ivp`` (RK45) between samples over the fir
 Also a plain-Python controller (examples/pi_controller.py, sampled at 1 kHz) on fig3's commands with the
 table, and the warm start of ``ahv simulate fig3`` as a subprocess minus the kernel's own run time. Prints
 one JSON line. Targets: the paper's controller through the controller interface >= 700x real time on the
-table, >= 120x direct; a Python controller at 1 kHz >= 20x; CLI overhead <= 2 s.
+table, >= 120x direct; ptsmc_plus on fig3-plus >= 500x on the table; a Python controller at 1 kHz
+>= 20x; CLI overhead <= 2 s.
 
     .venv/bin/python benchmarks/bench_sim.py
 """
@@ -118,12 +119,14 @@ def main() -> dict:
     fig3 = load_scenario("fig3")
     table = cached_table(ForceModel(), progress=False)
     table_rate, table_wall = kernel_rate(fig3, table)
+    plus_rate, _ = kernel_rate(load_scenario("fig3-plus"), table)  # ptsmc_plus: beyond the paper
     direct = fig3.model_copy(update={"force_source": "direct"})
     direct_rate, _ = kernel_rate(direct, None)
     ivp_rate = solve_ivp_rate(direct)
     py_rate = python_controller_rate(table)
     result = {
         "table_x_real_time": round(table_rate, 1),
+        "ptsmc_plus_fig3_plus_table_x_real_time": round(plus_rate, 1),
         "direct_x_real_time": round(direct_rate, 1),
         "solve_ivp_x_real_time": round(ivp_rate, 3),
         "ratio_direct_kernel_over_solve_ivp": round(direct_rate / ivp_rate, 1),
@@ -131,6 +134,7 @@ def main() -> dict:
         "cli_warm_overhead_s": round(cli_overhead(table_wall), 2),
         "targets": {
             "table_x_real_time": 700,
+            "ptsmc_plus_fig3_plus_table_x_real_time": 500,
             "direct_x_real_time": 120,
             "python_controller_1khz_x_real_time": 20,
             "cli_warm_overhead_s": 2.0,

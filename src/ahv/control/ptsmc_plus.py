@@ -117,6 +117,24 @@ class PTSMCPlusConfig(PTSMCConfig):
         return PlusController(self)
 
 
+_PARAMETER_FIELDS = {
+    PP.K_H: ("altitude_gain_1_s", 1.0),
+    PP.GAMMA_MAX: ("gamma_max_deg", DEG),
+    PP.K_GAMMA: ("gamma_gain", 1.0),
+    PP.KI_GAMMA: ("gamma_integral_gain_1_s", 1.0),
+    PP.ALPHA_MIN: ("alpha_min_deg", DEG),
+    PP.ALPHA_MAX: ("alpha_max_deg", DEG),
+    PP.TAU_ALPHA: ("alpha_filter_time_constant_s", 1.0),
+    PP.ACCEL_MARGIN: ("acceleration_margin_m_s2", 1.0),
+    PP.TAU_V: ("reference_time_constant_s", 1.0),
+    PP.TAU_J: ("reference_jerk_time_constant_s", 1.0),
+    PP.LEAD_MAX: ("reference_lead_max_m_s", 1.0),
+    PP.OBS_OMEGA: ("observer_bandwidth_rad_s", 1.0),
+    PP.GAMMA_RATE_MAX: ("gamma_rate_max_deg_s", DEG),
+}
+"""Parameter index -> (configuration field, factor to the kernel's SI / radian unit)."""
+
+
 class PlusController(CompiledController):
     """``ptsmc_plus`` behind the compiled-controller interface (:mod:`ahv.control.interface`)."""
 
@@ -149,19 +167,8 @@ class PlusController(CompiledController):
         cp = np.zeros(N_PP)
         cp[: PP.ALTITUDE_LOOP] = PaperController(cfg).parameters(setup)
         cp[PP.ALTITUDE_LOOP] = float(cfg.altitude_loop)
-        cp[PP.K_H] = cfg.altitude_gain_1_s
-        cp[PP.GAMMA_MAX] = cfg.gamma_max_deg * DEG
-        cp[PP.K_GAMMA] = cfg.gamma_gain
-        cp[PP.KI_GAMMA] = cfg.gamma_integral_gain_1_s
-        cp[PP.ALPHA_MIN] = cfg.alpha_min_deg * DEG
-        cp[PP.ALPHA_MAX] = cfg.alpha_max_deg * DEG
-        cp[PP.TAU_ALPHA] = cfg.alpha_filter_time_constant_s
-        cp[PP.ACCEL_MARGIN] = cfg.acceleration_margin_m_s2
-        cp[PP.TAU_V] = cfg.reference_time_constant_s
-        cp[PP.TAU_J] = cfg.reference_jerk_time_constant_s
-        cp[PP.LEAD_MAX] = cfg.reference_lead_max_m_s
-        cp[PP.OBS_OMEGA] = cfg.observer_bandwidth_rad_s
-        cp[PP.GAMMA_RATE_MAX] = cfg.gamma_rate_max_deg_s * DEG
+        for index, (field, scale) in _PARAMETER_FIELDS.items():
+            cp[index] = getattr(cfg, field) * scale
         cp[PP.TAU_GAMMA] = GAMMA_FILTER_S
         return cp
 

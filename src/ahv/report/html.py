@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import base64
 import html
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -153,6 +154,7 @@ def _nav() -> str:
         ("fig3", "Fig. 3: nominal SCFDM"),
         ("fig4", "Fig. 4: perturbations and disturbances"),
         ("fig2", "Fig. 2: alpha-loop laws"),
+        ("beyond", "Beyond the paper"),
         ("choices", "Modelling choices"),
         ("provenance", "Provenance"),
         ("files", "Files"),
@@ -364,6 +366,29 @@ def _provenance(s: Mapping) -> str:
     )
 
 
+def _beyond(s: Mapping, out_dir: Path) -> str:
+    """The "Beyond the paper" comparison: outside the paper's verdicts (no marks)."""
+    out = [
+        '<h2 id="beyond">Beyond the paper: ptsmc_plus (not part of the reproduction)</h2>',
+        "<p>Not a verdict on the paper: a second built-in controller, <code>ptsmc_plus</code> (the paper's "
+        "loops with a velocity reference limited by the estimated thrust margin and an altitude hold; "
+        "docs/controller.md, &quot;Beyond the paper&quot;), and the paper's controller on the same scenario, "
+        "fig3-plus (dV = +50 m/s, no alpha step, altitude held by ptsmc_plus only).</p>",
+    ]
+    b = s.get("beyond")
+    if not b:
+        out.append(_not_run("Beyond the paper"))
+        return "".join(out)
+    out.append(_image(out_dir, b.get("png"), "fig3-plus: ptsmc vs ptsmc_plus"))
+    labels = [k for k in (b.get("statuses") or {})]
+    body = []
+    for row in b.get("rows", []):
+        cells = "".join(f"<td>{_e(format(row.get(lab, math.nan), '.4g'))}</td>" for lab in labels)
+        body.append(f"<tr><td>{_e(row['metric'])}</td><td>{_e(row['unit'])}</td>{cells}</tr>")
+    out.append(_table(("metric", "unit", *labels), body))
+    return "".join(out)
+
+
 def _files(s: Mapping) -> str:
     items = "".join(f'<li><a href="{_e(f)}">{_e(f)}</a></li>' for f in s.get("files", []))
     return f'<h2 id="files">Files</h2><ul>{items}</ul>'
@@ -415,6 +440,7 @@ def render_report(summary: Mapping[str, Any], out_dir: str | Path) -> str:
             "The alpha-loop laws on Fig. 3's commands: parameter adaptive (the paper's) against "
             "uncertainty estimation with a large and a small learning gain.",
         ),
+        _beyond(s, out_dir),
         _choices(s),
         _provenance(s),
         _files(s),

@@ -82,11 +82,22 @@ TASK_TITLES = {
     "fig2b": "Fig. 2 (b): uncertainty estimation, large learning gain",
     "fig2c": "Fig. 2 (c): uncertainty estimation, small learning gain",
     "fig2": "Fig. 2: comparison of the alpha-loop laws",
+    "beyond": "Beyond the paper: ptsmc_plus and the paper's controller on fig3-plus",
 }
 """Task name -> title, in run order."""
 _NEEDS = {"fig2": ("fig2a", "fig2b", "fig2c")}
 _MODEL_NAMES = {"rigid": "rigid", "weak": "WCFDM (weak)", "strong": "SCFDM (strong)"}
-_FIG_FILES = {"fig3": "figures/fig3.png", "fig4": "figures/fig4.png", "fig2": "figures/fig2.png"}
+_FIG_FILES = {
+    "fig3": "figures/fig3.png",
+    "fig4": "figures/fig4.png",
+    "fig2": "figures/fig2.png",
+    "beyond": "figures/beyond_fig3_plus.png",
+}
+BEYOND_METRICS = (
+    "V_settling_time_1ms_s", "V_overshoot_percent", "phi_saturation_time_s", "phi_cmd_excess_max",
+    "phi_cmd_excess_time_s", "h_error_max_m", "eta_f_oscillatory_energy", "eta_a_oscillatory_energy",
+)  # fmt: skip
+"""Metrics of the "Beyond the paper" comparison (not judged against the paper: it is not the paper's)."""
 
 
 class Reporter(Protocol):
@@ -769,6 +780,39 @@ def _task_fig2(ctx: _Context) -> None:
     ctx.summary["figures"]["fig2"] = {"png": png, "scenarios": list(runs), "checks": fig2_checks(runs)}
 
 
+def _task_beyond(ctx: _Context) -> None:
+    """The paper's controller and ``ptsmc_plus`` on fig3-plus (the velocity step with the altitude held):
+    a small, separate comparison, not a verdict on the paper (docs/controller.md, "Beyond the paper")."""
+    from ahv.control.ptsmc import PTSMCConfig
+    from ahv.sim.metrics import METRIC_UNITS, compute_metrics
+    from ahv.sim.plots import plot_comparison
+    from ahv.sim.simulate import simulate
+
+    s = ctx.scenario("fig3-plus")
+    table = ctx.table if s.force_source == "table" else None
+    runs = {}
+    for label, ctrl in (("paper's controller (ptsmc)", PTSMCConfig()), ("ptsmc_plus", None)):
+        runs[label] = simulate(s, force_model=ctx.force_model, table=table, controller=ctrl)
+        ctx.checkpoint()
+    png = _save_png(
+        ctx,
+        _FIG_FILES["beyond"],
+        lambda p: plot_comparison(
+            runs, p, panels=("V", "phi", "h", "eta_f"), title="fig3-plus: ptsmc vs ptsmc_plus"
+        ),
+    )
+    metrics = {label: compute_metrics(r) for label, r in runs.items()}
+    ctx.summary["beyond"] = {
+        "scenario": s.name,
+        "png": png,
+        "statuses": {label: r.status for label, r in runs.items()},
+        "rows": [
+            {"metric": k, "unit": METRIC_UNITS[k], **{label: float(m[k]) for label, m in metrics.items()}}
+            for k in BEYOND_METRICS
+        ],
+    }
+
+
 _TASK_FUNCS: dict[str, Callable[[_Context], None]] = {
     "table1": _task_table1,
     "table2": _task_table2,
@@ -779,6 +823,7 @@ _TASK_FUNCS: dict[str, Callable[[_Context], None]] = {
     "fig2b": _scenario_task("fig2b"),
     "fig2c": _scenario_task("fig2c"),
     "fig2": _task_fig2,
+    "beyond": _task_beyond,
 }
 
 

@@ -14,7 +14,7 @@ figure is left open and no GUI backend is touched) and released after saving. An
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -142,8 +142,15 @@ def plot_fig4(result: SimResult, path: str | os.PathLike[str], dpi: int = 110) -
     return _eight_panels(result, path, _FIG4, "Fig. 4 layout", dpi)
 
 
-def plot_comparison(results: Mapping[str, SimResult], path: str | os.PathLike[str], dpi: int = 110) -> Path:
-    """Fig. 2 style comparison: velocity and angle of attack of several runs, one line per label.
+def plot_comparison(
+    results: Mapping[str, SimResult],
+    path: str | os.PathLike[str],
+    dpi: int = 110,
+    *,
+    panels: Sequence[str] = ("V", "alpha"),
+    title: str = "Fig. 2 layout: alpha-loop law comparison",
+) -> Path:
+    """Fig. 2 style comparison: velocity and angle of attack (or ``panels``) of several runs, one line each.
 
     Parameters
     ----------
@@ -154,6 +161,11 @@ def plot_comparison(results: Mapping[str, SimResult], path: str | os.PathLike[st
         Output PNG file.
     dpi : int, default 110
         Resolution.
+    panels : sequence of str, default ("V", "alpha")
+        The channels, one panel each, from ``V, alpha, delta_e, phi, q, h, theta, eta_f, eta_a`` (the
+        first run's command drawn dashed where the channel has one: ``phi`` shows ``phi_cmd``).
+    title : str
+        The figure's title.
 
     Returns
     -------
@@ -164,9 +176,14 @@ def plot_comparison(results: Mapping[str, SimResult], path: str | os.PathLike[st
         from ahv.errors import ConfigError
 
         raise ConfigError("plot_comparison: results must hold at least one run")
-    fig = _new_figure(10.0, 7.0)
-    axes = fig.subplots(2, 1, sharex=True)
-    for ax, key in zip(axes, ("V", "alpha"), strict=True):
+    unknown = [p for p in panels if p not in _PANELS]
+    if unknown or not panels:
+        from ahv.errors import ConfigError
+
+        raise ConfigError(f"plot_comparison: panels {list(panels)} must be some of {', '.join(_PANELS)}")
+    fig = _new_figure(10.0, 3.5 * len(panels) if len(panels) <= 2 else 2.4 * len(panels))
+    axes = np.atleast_1d(fig.subplots(len(panels), 1, sharex=True))
+    for ax, key in zip(axes, panels, strict=True):
         name, cmd_name, scale, label = _PANELS[key]
         cmd_drawn = False
         for i, (run_label, res) in enumerate(results.items()):
@@ -186,5 +203,5 @@ def plot_comparison(results: Mapping[str, SimResult], path: str | os.PathLike[st
         else:
             ax.text(0.5, 0.5, f"{name}: not recorded", transform=ax.transAxes, ha="center", va="center")
     axes[-1].set_xlabel("t [s]")
-    fig.suptitle("Fig. 2 layout: alpha-loop law comparison")
+    fig.suptitle(title)
     return _save(fig, path, dpi)
