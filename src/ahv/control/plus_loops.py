@@ -27,7 +27,11 @@ the paper's loops -- the design-model terms (:func:`~ahv.control.ahv_loops.desig
    estimate's transient at the start, when the observer has not yet seen the throttle at its limit, and a
    thrust margin that shrinks faster than the estimate follows).
 3. **Velocity loop.** Eq. (49) on ``e_V = V - V_ref`` with ``V_ref'`` as feed-forward and ``d_hat`` as the
-   uncertainty compensation (the Eq. (21) form); anti-windup: the surface integral of Eq. (47) stops while
+   uncertainty compensation (the Eq. (21) form), its ``sig`` terms linear inside a boundary layer
+   ``|x| < eps_V`` (:func:`ahv.control.smc.sig`: with the feed-forward the error becomes small enough for the
+   infinite slope of ``sig^0.2`` and ``sig^0.5`` at zero, behind the throttle's second-order actuator, to
+   sustain a 2 Hz limit cycle -- measured on fig3-plus without it: V 4e-4 m/s, Phi 3e-4, eta_a 3.6e-4 RMS
+   from 40 s on); anti-windup: the surface integral of Eq. (47) stops while
    the Phi command is at or beyond ``[0, phi_max]`` and the integral pushes it further out.
 4. **Altitude loop.** ``gamma_cmd = (h_cmd' - k_h (h - h_cmd)) / V`` limited to ``+-gamma_max``
    (``h' = V sin gamma``), then rate-limited to ``gamma_rate_max`` (a first-order filter of time constant
@@ -75,6 +79,7 @@ class PP(IntEnum):
     OBS_OMEGA = N_CP + 12  # observer bandwidth [rad/s]
     GAMMA_RATE_MAX = N_CP + 13  # flight-path command rate limit [rad/s]
     TAU_GAMMA = N_CP + 14  # flight-path command filter [s]
+    V_EPS = N_CP + 15  # boundary layer of the velocity law's sig terms [m/s]
 
 
 N_PP = N_CP + len(PP)
@@ -163,9 +168,10 @@ def plus_kernel(t, y, r, first, cp, c, cdot, cmd, diag, fp, dpd, ts, tst, tn, td
     # 3. velocity loop: Eq. (49) on the reference, d_hat as the uncertainty compensation, anti-windup
     e_v = v - v_ref
     sig_v = e_v + c[C.I_V]
+    eps = cp[PP.V_EPS]
     phi_c = tsmc_control(f_v, g_v, a_ref, e_v, sig_v, cp[CP.V_K1], cp[CP.V_G1], cp[CP.V_K2], cp[CP.V_G2],
-                         cp[CP.V_L1], cp[CP.V_L2], cp[CP.V_ETA], d_v)  # fmt: skip
-    rate_v = surface_rate(e_v, cp[CP.V_K1], cp[CP.V_G1], cp[CP.V_K2], cp[CP.V_G2])
+                         cp[CP.V_L1], cp[CP.V_L2], cp[CP.V_ETA], d_v, eps)  # fmt: skip
+    rate_v = surface_rate(e_v, cp[CP.V_K1], cp[CP.V_G1], cp[CP.V_K2], cp[CP.V_G2], eps)
     windup = (phi_c >= phi_max and rate_v < 0.0) or (phi_c <= 0.0 and rate_v > 0.0)
     cdot[C.I_V] = 0.0 if windup else rate_v
     # 4. altitude loop -> alpha command

@@ -77,6 +77,8 @@ class PTSMCPlusConfig(PTSMCConfig):
         How far [m/s] the reference may run ahead of (or behind) the measured V.
     observer_bandwidth_rad_s : float, default 1
         ``w`` [rad/s] of the acceleration observer (both poles at ``-w``).
+    velocity_boundary_layer_m_s : float, default 0.05
+        Boundary layer [m/s] of the velocity law's ``sig`` terms (linear inside); 0: the paper's law.
     altitude_min_m, altitude_max_m : float, default 20000, 35000
         The envelope every altitude command must stay in [m] (default: the default force table's altitude
         axis); the scenario is rejected otherwise.
@@ -97,6 +99,7 @@ class PTSMCPlusConfig(PTSMCConfig):
     reference_jerk_time_constant_s: float = Field(0.75, ge=0.0)
     reference_lead_max_m_s: float = Field(1.0, gt=0.0)
     observer_bandwidth_rad_s: float = Field(1.0, gt=0.0)
+    velocity_boundary_layer_m_s: float = Field(0.05, ge=0.0)
     altitude_min_m: float = Field(20_000.0, gt=0.0, le=86_000.0)
     altitude_max_m: float = Field(35_000.0, gt=0.0, le=86_000.0)
 
@@ -131,6 +134,7 @@ _PARAMETER_FIELDS = {
     PP.LEAD_MAX: ("reference_lead_max_m_s", 1.0),
     PP.OBS_OMEGA: ("observer_bandwidth_rad_s", 1.0),
     PP.GAMMA_RATE_MAX: ("gamma_rate_max_deg_s", DEG),
+    PP.V_EPS: ("velocity_boundary_layer_m_s", 1.0),
 }
 """Parameter index -> (configuration field, factor to the kernel's SI / radian unit)."""
 

@@ -64,8 +64,8 @@ G_MIN_ABS = 1e-12
 
 # --- kernels -----------------------------------------------------------------------------------------------
 @kernel
-def sig(x: float, gamma: float) -> float:
-    """Signed power ``sig^gamma(x) = |x|^gamma sgn(x)`` (paper Eq. (8)).
+def sig(x: float, gamma: float, eps: float = 0.0) -> float:
+    """Signed power ``sig^gamma(x) = |x|^gamma sgn(x)`` (paper Eq. (8)), optionally linear near zero.
 
     Parameters
     ----------
@@ -73,6 +73,11 @@ def sig(x: float, gamma: float) -> float:
         Argument (any unit; the result has that unit to the power ``gamma``).
     gamma : float
         Exponent [-]. The sliding-mode laws use ``gamma > 0``.
+    eps : float, default 0
+        Boundary layer [unit of x]: for ``|x| < eps`` the value is ``x eps^(gamma - 1)``, the chord that meets
+        the power law at ``+-eps`` (continuous, finite slope). 0 (the default): the paper's Eq. (8) exactly.
+        Beyond the paper (``ptsmc_plus``'s velocity loop): with ``gamma < 1`` the slope at 0 is infinite, and
+        with an actuator lag in the loop that sustains a limit cycle once the error is small.
 
     Returns
     -------
@@ -93,7 +98,11 @@ def sig(x: float, gamma: float) -> float:
     -2.0
     >>> sig(0.0, 0.65)
     0.0
+    >>> sig(0.01, 0.5, 0.04)  # inside the boundary layer: 0.01 * 0.04^-0.5
+    0.05
     """
+    if eps > 0.0 and abs(x) < eps:
+        return x * eps ** (gamma - 1.0)
     if x == 0.0:
         if gamma >= 0.0:
             return 0.0
@@ -102,7 +111,7 @@ def sig(x: float, gamma: float) -> float:
 
 
 @kernel
-def surface_rate(e: float, k1: float, gamma1: float, k2: float, gamma2: float) -> float:
+def surface_rate(e: float, k1: float, gamma1: float, k2: float, gamma2: float, eps: float = 0.0) -> float:
     """Integrand of the nonsingular fast terminal sliding surface, ``k1 sig^gamma1(e) + k2 sig^gamma2(e)``.
 
     This is the time derivative of the surface's integral state (paper Eq. (7)); on the surface
@@ -116,6 +125,8 @@ def surface_rate(e: float, k1: float, gamma1: float, k2: float, gamma2: float) -
         Far-field gain [unit of x^(1 - gamma1) / s] and exponent ``gamma1 >= 1`` [-].
     k2, gamma2 : float
         Near-field gain [unit of x^(1 - gamma2) / s] and exponent ``0 < gamma2 < 1`` [-].
+    eps : float, default 0
+        Boundary layer of both ``sig`` terms (:func:`sig`; 0: the paper's Eq. (7)).
 
     Returns
     -------
@@ -127,7 +138,7 @@ def surface_rate(e: float, k1: float, gamma1: float, k2: float, gamma2: float) -
     >>> surface_rate(4.0, 1.0, 1.0, 2.0, 0.5)
     8.0
     """
-    return k1 * sig(e, gamma1) + k2 * sig(e, gamma2)
+    return k1 * sig(e, gamma1, eps) + k2 * sig(e, gamma2, eps)
 
 
 @kernel
@@ -325,6 +336,7 @@ def tsmc_control(
     l2: float,
     eta: float,
     d_hat: float,
+    eps: float = 0.0,
 ) -> float:
     """Nonsingular fast terminal sliding-mode control (paper Eq. (19); with an estimate, Eq. (21)).
 
@@ -352,6 +364,8 @@ def tsmc_control(
         Reaching-law gains and exponent (Eq. (16)).
     d_hat : float
         Uncertainty compensation [unit of x / s]: the true ``d`` (Eq. (19)), the estimate (Eq. (21)) or 0.
+    eps : float, default 0
+        Boundary layer of every ``sig`` term (:func:`sig`; 0: the paper's law).
 
     Returns
     -------
@@ -366,7 +380,14 @@ def tsmc_control(
     """
     if not abs(g) >= G_MIN_ABS:
         return math.nan
-    bracket = f - xc_dot + surface_rate(e, k1, gamma1, k2, gamma2) + l1 * sigma + l2 * sig(sigma, eta) + d_hat
+    bracket = (
+        f
+        - xc_dot
+        + surface_rate(e, k1, gamma1, k2, gamma2, eps)
+        + l1 * sigma
+        + l2 * sig(sigma, eta, eps)
+        + d_hat
+    )
     return -bracket / g
 
 

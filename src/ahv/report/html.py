@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import base64
 import html
-import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -382,8 +381,8 @@ def _beyond(s: Mapping, out_dir: Path) -> str:
     out.append(_image(out_dir, b.get("png"), "fig3-plus: ptsmc vs ptsmc_plus"))
     labels = [k for k in (b.get("statuses") or {})]
     body = []
-    for row in b.get("rows", []):
-        cells = "".join(f"<td>{_e(format(row.get(lab, math.nan), '.4g'))}</td>" for lab in labels)
+    for i, row in enumerate(b.get("rows", [])):
+        cells = "".join(_cell(row, lab, ("beyond", "rows", i)) for lab in labels)
         body.append(f"<tr><td>{_e(row['metric'])}</td><td>{_e(row['unit'])}</td>{cells}</tr>")
     out.append(_table(("metric", "unit", *labels), body))
     return "".join(out)
