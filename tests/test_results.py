@@ -52,12 +52,16 @@ def assert_same(a: SimResult, b: SimResult) -> None:
 
 # --- construction -------------------------------------------------------------------------------------
 def test_channel_list_and_units_match_the_contract():
-    # 23 channels of every run; the paper's controller adds its 8 (q_c ... d_hat_q), the LQR its 4
+    # 23 channels of every run; the paper's controller adds its 8 (q_c ... d_hat_q), the LQR its 4, ptsmc_plus
+    # its 15 (V_ref ... windup_V, with the paper's names for the paper's loops)
     assert len(CHANNELS) == 23 and len(set(CHANNELS)) == 23
     from ahv.control.lqr import LQRController
     from ahv.control.ptsmc import PaperController
+    from ahv.control.ptsmc_plus import PlusController
 
-    assert set(CHANNEL_UNITS) == set(CHANNELS) | set(PaperController.channels) | set(LQRController.channels)
+    own = set(PaperController.channels) | set(LQRController.channels) | set(PlusController.channels)
+    assert set(CHANNEL_UNITS) == set(CHANNELS) | own
+    assert len(PlusController.channels) == 15 and CHANNEL_UNITS["V_ref_dot"] == "m/s^2"
     assert len(PaperController.channels) == 8 and CHANNEL_UNITS["sigma_V"] == "m/s"
     units = {
         "V": "m/s",

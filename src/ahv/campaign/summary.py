@@ -15,7 +15,7 @@ from the results file -- and writes into the same directory:
 * ``summary.html`` -- a self-contained page with the tables and the three figures.
 
 The trajectory envelopes are accumulated one run at a time (Welford mean / variance, running min / max), so
-the memory used does not grow with the number of runs; only the per-run metrics table (runs x 23 floats)
+the memory used does not grow with the number of runs; only the per-run metrics table (runs x 29 floats)
 is held in memory.
 
 "Worst runs" are ordered by: failed before passed, then the number of failed criteria, then the largest
