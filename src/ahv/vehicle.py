@@ -13,8 +13,11 @@ Classes
 
 TOML format
 -----------
-One table per part, ``[geometry]``, ``[mass]``, ``[structure]``, ``[engine]``. Each key is the Python field
-name followed by its unit, so a file is readable without this module:
+One table per part, ``[geometry]``, ``[mass]``, ``[structure]``, ``[engine]``, and optionally
+``[calibration]`` (the calibration factors of :mod:`ahv.calibration`; absent, and not written, when every
+factor has its default, so that the uncalibrated vehicle's text and hash are those of a vehicle without
+factors). Each key is the Python field name followed by its unit, so a file is readable without this
+module:
 
 * ``_m``, ``_kg_per_m``, ``_J_per_kg`` ...: unit tokens joined by ``_``; ``per`` divides, a trailing digit
   is a power (``m2`` = m^2). ``per_m`` at the end marks a per-unit-span quantity.
@@ -47,6 +50,7 @@ from typing import Any, ClassVar
 
 import tomli_w
 
+from ahv.calibration import DEFAULT_CALIBRATION, Calibration
 from ahv.constants import CP_AIR
 from ahv.errors import ConfigError
 from ahv.units import DEG
@@ -379,9 +383,12 @@ class Vehicle:
     """Beam stiffness and damping (:class:`Structure`)."""
     engine: Engine = field(default_factory=Engine)
     """Scramjet constants (:class:`Engine`)."""
+    calibration: Calibration = field(default_factory=Calibration)
+    """Calibration factors (:class:`~ahv.calibration.Calibration`; default: none, the first-principles
+    model)."""
 
     def __post_init__(self) -> None:
-        for name, cls in _PARTS.items():
+        for name, cls in (*_PARTS.items(), ("calibration", Calibration)):
             if not isinstance(getattr(self, name), cls):
                 raise ConfigError(
                     f"Vehicle.{name} must be a {cls.__name__}, got {type(getattr(self, name)).__name__}"
@@ -403,9 +410,17 @@ class Vehicle:
         return self.geometry.L - self.geometry.x_cg
 
     # --- serialisation ------------------------------------------------------------------------------
-    def to_dict(self) -> dict[str, dict[str, float]]:
-        """Nested ``{table: {toml_key: value}}`` with unit-suffixed keys, angles in degrees."""
-        return {name: getattr(self, name).to_dict() for name in _PARTS}
+    def with_calibration(self, calibration: Calibration) -> Vehicle:
+        """This vehicle with ``calibration`` in place of its own."""
+        return dataclasses.replace(self, calibration=calibration)
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        """Nested ``{table: {toml_key: value}}`` with unit-suffixed keys, angles in degrees; the
+        ``calibration`` table only when some factor differs from its default."""
+        out: dict[str, dict[str, Any]] = {name: getattr(self, name).to_dict() for name in _PARTS}
+        if self.calibration != DEFAULT_CALIBRATION:
+            out["calibration"] = self.calibration.to_dict()
+        return out
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> Vehicle:
@@ -419,11 +434,13 @@ class Vehicle:
         if not isinstance(data, Mapping):
             raise ConfigError(f"vehicle definition must be a table/mapping, got {type(data).__name__}")
         for name in data:
-            if name not in _PARTS:
+            if name not in _PARTS and name != "calibration":
                 raise ConfigError(
-                    f"unknown table {name!r} in vehicle definition; valid tables: {', '.join(_PARTS)}"
+                    f"unknown table {name!r} in vehicle definition; valid tables: "
+                    f"{', '.join(_PARTS)}, calibration"
                 )
-        return cls(**{name: part.from_dict(data.get(name, {})) for name, part in _PARTS.items()})
+        parts = {name: part.from_dict(data.get(name, {})) for name, part in _PARTS.items()}
+        return cls(**parts, calibration=Calibration.from_dict(data.get("calibration", {}), "vehicle"))
 
     def to_toml_string(self) -> str:
         """Canonical TOML text (no comments), the input of :meth:`hash`."""

@@ -39,7 +39,7 @@ from types import MappingProxyType
 import numpy as np
 import scipy.linalg
 
-__all__ = ["FLEX_STATES", "LABEL_ORDER", "PAPER_TABLE_2", "Mode", "modes", "modes_table"]
+__all__ = ["FLEX_STATES", "LABEL_ORDER", "PAPER_TABLE_2", "Mode", "match_modes", "modes", "modes_table"]
 
 FLEX_STATES = ("eta_f", "eta_f_dot", "eta_a", "eta_a_dot")
 SHORT_PERIOD_STATES = ("alpha", "q")
@@ -240,6 +240,35 @@ def modes(lin) -> list[Mode]:
             )
         )
     out.sort(key=lambda m: (LABEL_ORDER.index(m.label), -m.wn_rad_s, m.real))
+    return out
+
+
+def match_modes(references, candidates) -> list:
+    """Greedy nearest match of each reference eigenvalue to one of ``candidates``, in the references' order.
+
+    Parameters
+    ----------
+    references : sequence of complex
+        Reference eigenvalues (a pair by its Im > 0 member), e.g. paper Table 2's of one label.
+    candidates : sequence of Mode
+        Our modes of that label.
+
+    Returns
+    -------
+    list
+        For each reference, the unclaimed candidate nearest to it in relative distance
+        |lambda - ref| / |ref|, or None when none is left.
+    """
+    free = list(candidates)
+    out = []
+    for p in references:
+        if not free:
+            out.append(None)
+            continue
+        p = complex(p)
+        best = min(free, key=lambda m: abs(m.eigenvalue - p) / max(abs(p), 1e-12))
+        free.remove(best)
+        out.append(best)
     return out
 
 

@@ -95,8 +95,9 @@ class Executor:
     def close(self) -> None:
         """Release resources (idempotent)."""
 
-    def prepare(self, force_source: str) -> None:
-        """Make sure workers can start runs of ``force_source`` (e.g. the force table exists)."""
+    def prepare(self, force_source: str, calibration: str | None = None) -> None:
+        """Make sure workers can start runs of ``force_source`` (e.g. the force table of the scenario's
+        ``calibration`` exists)."""
 
     def describe(self) -> str:
         """Short description for logs and provenance, e.g. ``"process pool (2 workers, spawn)"``."""
@@ -118,8 +119,8 @@ class SerialExecutor(Executor):
 
     kind = "serial"
 
-    def prepare(self, force_source: str) -> None:
-        warm_up(force_source)
+    def prepare(self, force_source: str, calibration: str | None = None) -> None:
+        warm_up(force_source, calibration)
 
     def describe(self) -> str:
         return "serial (in the driver process)"
@@ -182,11 +183,11 @@ class ProcessPoolExecutor(Executor):
             self._new_pool()
         return self
 
-    def prepare(self, force_source: str) -> None:
+    def prepare(self, force_source: str, calibration: str | None = None) -> None:
         # one worker loads (or builds) the table cache first; the others then map it read-only
         pool = self._pool or self._new_pool()
         try:
-            pool.submit(warm_up, force_source).result()
+            pool.submit(warm_up, force_source, calibration).result()
         except BrokenProcessPool:  # a worker died while loading: the runs load on their own (and retry)
             self._terminate()
             self.restarts += 1

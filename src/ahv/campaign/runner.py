@@ -222,7 +222,7 @@ def run_campaign(
         executor.start(campaign.max_retries)
         try:
             report.stage("starting workers")
-            executor.prepare(plan.base.force_source)
+            executor.prepare(plan.base.force_source, plan.base.calibration)
             report.stage("running")
             tasks = (plan.task(i, fault) for i in todo)
             written = 0

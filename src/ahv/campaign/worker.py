@@ -122,24 +122,28 @@ def _where() -> str:
     return f"{socket.gethostname()}:{os.getpid()}"
 
 
-def _force_model():
+def _force_model(calibration: str | None = None):
+    """This process's force model, per calibration (a scenario's ``calibration``; None: uncalibrated)."""
     with _LOCK:
-        if "force_model" not in _CACHE:
+        key = ("force_model", calibration)
+        if key not in _CACHE:
+            from ahv.calibration import load_calibration
             from ahv.forces.model import ForceModel
 
-            _CACHE["force_model"] = ForceModel()
-        return _CACHE["force_model"]
+            _CACHE[key] = ForceModel().with_calibration(load_calibration(calibration))
+        return _CACHE[key]
 
 
-def _table():
-    """This process's force table (loaded once, under a machine-wide file lock on first use)."""
+def _table(calibration: str | None = None):
+    """This process's force table per calibration (loaded once, under a machine-wide file lock on first
+    use)."""
     with _LOCK:
-        table = _CACHE.get("table")
+        table = _CACHE.get(("table", calibration))
         if table is not None:
             return table
         from ahv.table import cached_table
 
-        fm = _force_model()
+        fm = _force_model(calibration)
         lock_path = os.path.join(tempfile.gettempdir(), "ahv-campaign-table.lock")
         try:
             import fcntl
@@ -153,18 +157,19 @@ def _table():
             finally:
                 if fcntl is not None:
                     fcntl.flock(fh, fcntl.LOCK_UN)
-        _CACHE["table"] = table
+        _CACHE[("table", calibration)] = table
         return table
 
 
-def warm_up(force_source: str = "table") -> str:
-    """Load this process's force table (if ``force_source == "table"``) and compiled kernels; return host:pid.
+def warm_up(force_source: str = "table", calibration: str | None = None) -> str:
+    """Load this process's force table (if ``force_source == "table"``; of the scenario's ``calibration``) and
+    compiled kernels; return host:pid.
 
     Executors call it once per process so that the first run does not pay for the load; runs would load
     them anyway.
     """
     if force_source == "table":
-        _table()
+        _table(calibration)
     import ahv.sim.simulate  # noqa: F401  (imports, and so loads, the cached numba kernels)
 
     return _where()
@@ -192,8 +197,8 @@ def run_task(task: RunTask) -> RunOutcome:
         from ahv.sim.simulate import simulate
 
         scenario = Scenario.model_validate(task.scenario)
-        table = _table() if scenario.force_source == "table" else None
-        result = simulate(scenario, force_model=_force_model(), table=table)
+        table = _table(scenario.calibration) if scenario.force_source == "table" else None
+        result = simulate(scenario, force_model=_force_model(scenario.calibration), table=table)
         metrics = {k: float(v) for k, v in compute_metrics(result).items() if k != "status"}
         k = max(1, int(task.decimate))
         t = np.array(result.t[::k])

@@ -14,7 +14,7 @@ from typing import Annotated, Any
 
 import typer
 
-from ahv.cli.common import JsonOption, command, emit
+from ahv.cli.common import CalibrationOption, JsonOption, calibration_reference, command, emit
 from ahv.errors import ConfigError, InputError
 
 __all__ = ["RichProgress", "campaign"]
@@ -103,6 +103,7 @@ def campaign(
         typer.Option("--progress/--no-progress", help="Progress bar on stderr (default: when a terminal)."),
     ] = None,
     list_: Annotated[bool, typer.Option("--list", help="List the built-in campaigns and exit.")] = False,
+    calibration: CalibrationOption = None,
     json_out: JsonOption = False,
 ) -> None:
     """Run a Monte Carlo robustness campaign: dispersed runs of a scenario, pass/fail, netCDF + HTML summary.
@@ -120,6 +121,9 @@ def campaign(
 
     try:
         spec = load_campaign(file)
+        if calibration is not None:  # an override of the base scenario's calibration field
+            overrides = dict(spec.overrides) | {"calibration": calibration_reference(calibration)}
+            spec = spec.replace(overrides=overrides)
         if runs is not None and runs < 1:
             raise ConfigError(f"--runs={runs} must be >= 1")
         if seed is not None and seed < 0:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from collections.abc import Callable
 from functools import wraps
 from pathlib import Path
@@ -16,9 +17,21 @@ from typing import Annotated, Any
 
 import typer
 
-from ahv.errors import AhvError, InputError
+from ahv.errors import AhvError, ConfigError, InputError
 
-__all__ = ["JsonOption", "VehicleOption", "ViscousOption", "command", "emit", "fail", "force_model"]
+__all__ = [
+    "CalibrationOption",
+    "JsonOption",
+    "VehicleOption",
+    "ViscousOption",
+    "calibration_option_value",
+    "calibration_reference",
+    "command",
+    "emit",
+    "fail",
+    "force_model",
+    "warn_calibration",
+]
 
 # options several commands share
 JsonOption = Annotated[bool, typer.Option("--json", help="Print one JSON object.")]
@@ -26,6 +39,53 @@ VehicleOption = Annotated[Path | None, typer.Option("--vehicle", help="Vehicle T
 ViscousOption = Annotated[
     bool, typer.Option("--viscous/--inviscid", help="Eckert skin friction on (default) or off.")
 ]
+CalibrationOption = Annotated[
+    str | None,
+    typer.Option(
+        "--calibration",
+        help="Calibration factors: a shipped name (see `ahv calibrations`, e.g. chen2020-matched), a TOML "
+        "file with a [calibration] table, or none (default: the vehicle's own, first-principles).",
+    ),
+]
+
+
+def calibration_option_value(value: str | None):
+    """The :class:`~ahv.calibration.Calibration` of a ``--calibration`` option (None: no option given);
+    a bad name or file is bad input."""
+    if value is None:
+        return None
+    from ahv.calibration import load_calibration
+
+    try:
+        return load_calibration(value)
+    except ConfigError as exc:
+        raise InputError(str(exc)) from None
+
+
+def calibration_reference(value: str | None) -> str | None:
+    """A ``--calibration`` value as a scenario's ``calibration`` field: a shipped name as given, a file as its
+    absolute path (so that campaign workers in other directories find it)."""
+    if value is None:
+        return None
+    calibration_option_value(value)  # validates
+    from ahv.calibration import NONE_NAMES, list_calibrations
+
+    if value in NONE_NAMES or value in list_calibrations():
+        return value
+    return os.fspath(Path(value).absolute())
+
+
+def warn_calibration(vehicle) -> None:
+    """One ``ahv: warning:`` line on stderr per implausible factor or broken physical limit of the vehicle's
+    calibration (:meth:`ahv.calibration.Calibration.implausible`, :mod:`ahv.dynamics.coupling`)."""
+    if vehicle.calibration.is_default:
+        return
+    from ahv.dynamics.coupling import coupling_limits
+
+    notes = [f"{k} {v}" for k, v in vehicle.calibration.implausible().items()]
+    notes += coupling_limits(vehicle).violations
+    for text in notes:
+        typer.echo(f"ahv: warning: calibration: {text}", err=True)
 
 
 def fail(message: str, code: int) -> None:
@@ -67,10 +127,14 @@ def emit(data: dict[str, Any], as_json: bool, title: str = "") -> None:
         typer.echo(f"  {key:<{width}}  {text}")
 
 
-def force_model(vehicle_file: Path | None, viscous: bool):
-    """The force model of the ``--vehicle`` and ``--viscous/--inviscid`` options."""
+def force_model(vehicle_file: Path | None, viscous: bool, calibration: str | None = None):
+    """The force model of the ``--vehicle``, ``--viscous/--inviscid`` and ``--calibration`` options (the last
+    replaces the vehicle file's calibration factors)."""
     from ahv.forces.model import ForceModel, ForceOptions
     from ahv.vehicle import Vehicle
 
     vehicle = Vehicle.from_toml(vehicle_file) if vehicle_file else Vehicle()
+    cal = calibration_option_value(calibration)
+    if cal is not None:
+        vehicle = vehicle.with_calibration(cal)
     return ForceModel(vehicle, ForceOptions(viscous=viscous))

@@ -7,7 +7,15 @@ from typing import Annotated, Any
 
 import typer
 
-from ahv.cli.common import JsonOption, VehicleOption, ViscousOption, command, emit, force_model
+from ahv.cli.common import (
+    CalibrationOption,
+    JsonOption,
+    VehicleOption,
+    ViscousOption,
+    command,
+    emit,
+    force_model,
+)
 from ahv.errors import InputError
 
 
@@ -59,6 +67,7 @@ def forces(
     ] = None,
     vehicle_file: VehicleOption = None,
     viscous: ViscousOption = True,
+    calibration: CalibrationOption = None,
     json_out: JsonOption = False,
 ) -> None:
     """Forces, moment and generalised forces of the flexible AHV at one state (per unit span, SI)."""
@@ -70,11 +79,18 @@ def forces(
     velocity = mach * us1976(altitude_m).speed_of_sound
     state = (altitude_m, velocity, alpha_deg * DEG, eta_f, eta_a, delta_e_deg * DEG, phi)
     if source == "direct":
-        result = force_model(vehicle_file, viscous).evaluate(*state, diagnostics=True)
+        result = force_model(vehicle_file, viscous, calibration).evaluate(*state, diagnostics=True)
     else:
         from ahv.table import cached_table, load_table
 
-        table = load_table(table_file) if table_file else cached_table(force_model(vehicle_file, viscous))
+        model = force_model(vehicle_file, viscous, calibration)
+        if table_file:
+            from ahv.calibration import check_table_calibration
+
+            table = load_table(table_file)
+            check_table_calibration(table, model.vehicle)
+        else:
+            table = cached_table(model)
         result = table.lookup(*state)
     data = {"source": source, "mach": mach, "altitude_m": altitude_m, "alpha_deg": alpha_deg,
             "delta_e_deg": delta_e_deg, "phi": phi, "eta_f": eta_f, "eta_a": eta_a}  # fmt: skip

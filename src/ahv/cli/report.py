@@ -18,7 +18,7 @@ from typing import Annotated, Any
 
 import typer
 
-from ahv.cli.common import JsonOption, command, emit
+from ahv.cli.common import CalibrationOption, JsonOption, command, emit
 
 __all__ = ["RichReporter", "reproduce"]
 
@@ -106,7 +106,10 @@ def reproduce(
     ] = False,
     only: Annotated[
         list[str] | None,
-        typer.Option(help="Run only this task (repeatable): table1, table2, fig3, fig4, fig2a-c, fig2."),
+        typer.Option(
+            help="Run only this task (repeatable): table1, table2, fig3, fig4, fig2a-c, fig2, and the "
+            "paper-matched plant's matched_table1, matched_table2, matched_fig3, matched_fig4."
+        ),
     ] = None,
     force_source: Annotated[
         str | None,
@@ -114,14 +117,18 @@ def reproduce(
             help="Force source of every simulation: direct or table (default: each scenario's own)."
         ),
     ] = None,
+    calibration: CalibrationOption = None,
     json_out: JsonOption = False,
 ) -> None:
     """Regenerate the paper's Tables 1-2 and Figs. 2-4 beside the published values, into OUT.
 
     Writes report.html (self-contained), summary.json (paper value, ours, deviation, tolerance and a pass /
-    miss mark for every number), figures/*.png and timeseries/*.nc|.csv. The full run takes well under a
-    minute once the force table is cached (its first build adds about half a minute, once).
+    miss mark for every number), figures/*.png and timeseries/*.nc|.csv. Beside the first-principles model
+    (the verdict) it runs, clearly labelled and counted apart, the paper-matched plant: Tables 1-2 and Figs.
+    3-4 with the calibration chen2020-matched (--calibration: another, or none). The full run takes about a
+    minute once the force tables are cached (a first build adds about half a minute each, once).
     """
+    from ahv.report.reproduce import MATCHED_CALIBRATION
     from ahv.report.reproduce import reproduce as run
 
     t0 = time.perf_counter()
@@ -134,6 +141,7 @@ def reproduce(
             force_source=force_source,
             reporter=reporter,
             command=["ahv", *sys.argv[1:]],
+            calibration=MATCHED_CALIBRATION if calibration is None else calibration,
         )
     except KeyboardInterrupt:
         typer.echo(
@@ -158,8 +166,15 @@ def reproduce(
         data[section] = f"{c['pass']} pass, {c['miss']} miss" + (
             f", {c['not_judged']} not judged" if c["not_judged"] else ""
         )
+    matched = summary.get("matched") or {}
+    if matched.get("counts"):
+        c = matched["counts"]["total"]
+        data["paper_matched_plant"] = (
+            f"{c['pass']} pass, {c['miss']} miss (calibration {matched['calibration']}; not in the verdict)"
+        )
     if json_out:
         data["counts"] = counts
+        data["matched_counts"] = matched.get("counts") or None
         data["tasks"] = {t["name"]: t["status"] for t in summary["tasks"]}
         typer.echo(json.dumps(data))
     else:

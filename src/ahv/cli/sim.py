@@ -9,7 +9,14 @@ from typing import Annotated, Any
 
 import typer
 
-from ahv.cli.common import JsonOption, command, emit
+from ahv.cli.common import (
+    CalibrationOption,
+    JsonOption,
+    calibration_reference,
+    command,
+    emit,
+    warn_calibration,
+)
 from ahv.errors import InputError
 
 
@@ -51,6 +58,7 @@ def simulate(
     ] = None,
     json_out: JsonOption = False,
     plot: Annotated[bool, typer.Option("--plot/--no-plot", help="Write the Fig. 3 / 4 style PNG.")] = True,
+    calibration: CalibrationOption = None,
 ) -> None:
     """Run a closed-loop SCENARIO, save the result (also when it stops early) and print its metrics.
 
@@ -65,6 +73,15 @@ def simulate(
         if fmt.lower() not in (*FORMATS, "nc"):
             raise InputError(f"--format={fmt!r} must be one of {', '.join(FORMATS)}")
     spec = _load_scenario_arg(scenario)  # validate before importing (and compiling) the kernel
+    if calibration is not None:  # the scenario's calibration field, as a file of it would set it
+        from ahv.calibration import load_calibration
+        from ahv.sim.scenario import Scenario
+        from ahv.vehicle import Vehicle
+
+        spec = Scenario.model_validate(
+            spec.model_dump() | {"calibration": calibration_reference(calibration)}
+        )
+        warn_calibration(Vehicle().with_calibration(load_calibration(spec.calibration)))
 
     from ahv.sim.simulate import simulate as run_scenario
 
@@ -76,6 +93,8 @@ def simulate(
         figure = plot_fig4 if spec.uncertain else plot_fig3
         paths["png"] = figure(result, Path(out) / f"{result.name}.png")
     data: dict[str, Any] = {"scenario": spec.name, "status": result.status, "message": result.message}
+    if spec.calibration is not None:
+        data["calibration"] = spec.calibration
     data |= {k: v for k, v in compute_metrics(result).items() if k != "status"}
     data |= {f"{fmt}_file": str(p) for fmt, p in paths.items()}
     data |= {"wall_time_s": result.info.get("wall_time_s"), "steps": result.info.get("steps")}

@@ -82,6 +82,18 @@ class DynamicModel:
             self.tab = (_EMPTY_F, _EMPTY_F, _EMPTY_I, np.empty((0, 6)), _EMPTY_F)
         self.state_names = MODEL_STATES[self.model]
         self.input_names = INPUT_NAMES
+        vehicle = self.force_model.vehicle
+        if self.model == Model.STRONG and not vehicle.calibration.is_default:
+            self._warn_limits(vehicle)
+
+    def _warn_limits(self, vehicle) -> None:
+        """Warn when the calibrated coupling breaks a physical limit (:mod:`ahv.dynamics.coupling`)."""
+        import warnings
+
+        from ahv.dynamics.coupling import PhysicalLimitWarning, coupling_limits
+
+        for text in coupling_limits(vehicle, self.options.psi_a_sign).violations:
+            warnings.warn(f"calibrated strong model: {text}", PhysicalLimitWarning, stacklevel=3)
 
     def __repr__(self) -> str:
         source = "table" if self.table is not None else "direct"

@@ -329,6 +329,8 @@ def pack_dynamics(
 
     ``perturbation`` holds the paper Eq. (59) scale factors (k_T, k_D, k_M) on T, D and M_y;
     ``density_factor`` scales all six force outputs (a free-stream density deviation at fixed T and Mach).
+    The vehicle's calibration factor ``inertial_coupling`` multiplies lambda_f, lambda_a, psi_f and psi_a
+    (:mod:`ahv.calibration`; its physical limits: :func:`ahv.dynamics.coupling.coupling_limits`).
     """
     from ahv.forces.structure import beam_modes
 
@@ -337,12 +339,13 @@ def pack_dynamics(
         raise ConfigError(f"force_source={force_source!r} must be 'direct' or 'table'")
     fore, aft = beam_modes(vehicle)
     dp = np.zeros(N_DP)
-    dp[DP.M], dp[DP.IY] = vehicle.mass.m, vehicle.mass.Iy
+    dp[DP.M], dp[DP.IY] = vehicle.calibration.rigid_mass * vehicle.mass.m, vehicle.mass.Iy
     dp[DP.G], dp[DP.R_E] = options.gravity, options.earth_radius
     dp[DP.OMEGA_F], dp[DP.OMEGA_A] = fore.omega, aft.omega
     dp[DP.ZETA_F], dp[DP.ZETA_A] = fore.zeta, aft.zeta
-    dp[DP.LAMBDA_F], dp[DP.LAMBDA_A] = fore.lam, aft.lam
-    dp[DP.PSI_F], dp[DP.PSI_A] = fore.psi, options.psi_a_sign * aft.psi
+    k = vehicle.calibration.inertial_coupling  # calibration factor k_c (ahv.calibration), 1 uncalibrated
+    dp[DP.LAMBDA_F], dp[DP.LAMBDA_A] = k * fore.lam, k * aft.lam
+    dp[DP.PSI_F], dp[DP.PSI_A] = k * fore.psi, options.psi_a_sign * (k * aft.psi)
     dp[DP.ALPHA_GRAVITY_PAPER] = float(options.alpha_gravity == "paper")
     dp[DP.STRONG_GRAVITY_TWICE] = float(options.strong_gravity == "printed")
     dp[DP.V_CENTRIPETAL] = float(options.v_centripetal)

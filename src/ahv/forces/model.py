@@ -69,6 +69,9 @@ P = IntEnum(
         # options
         "OPT_INLET_TURNING", "OPT_AFTBODY_MODEL", "OPT_VISCOUS", "T_WALL", "OPT_ELEVATOR_LOCAL_SLOPE",
         "OPT_PISTON",
+        # calibration factors (ahv.calibration): load factor, ramp-resultant arm / L_f, elevator
+        # effectiveness, upper surface as one panel rotating with the forebody (1) or split at the CG (0)
+        "CAL_LOAD", "CAL_FORE_CENTRE", "CAL_ELEVATOR", "CAL_UPPER_FOREBODY",
         # Eckert length factors s1^0.8 - s0^0.8 [m^0.8]: upper fore/aft, ramp, nacelle fore/aft, elevator
         "ECK_UF", "ECK_UA", "ECK_LF", "ECK_NF", "ECK_NA", "ECK_EL",
         # aftbody Gauss nodes: s/l_a and weight * phi_a * dx (N_GAUSS each)
@@ -191,7 +194,8 @@ def _upper_surface(mach, nu_inf, p_inf, t_inf, alpha, dtf, dta, p, acc):
     m_uf, p_uf, t_uf, st = turn_from_nu_kernel(mach, nu_inf, p_inf, t_inf, phi_uf - alpha, gam)
     if st != OK:
         return acc, np.nan, np.nan, np.nan, np.nan, st
-    phi_ua = tau1u + dta
+    # the aft half turns with the aft beam; as one panel (a calibration reading) with the forebody
+    phi_ua = tau1u - dtf if p[P.CAL_UPPER_FOREBODY] > 0.5 else tau1u + dta
     same = phi_ua == phi_uf  # rigid (dtf = dta = 0): one turn for both panels
     if same:
         m_ua, p_ua, t_ua = m_uf, p_uf, t_uf
@@ -246,7 +250,8 @@ def _lower_forebody(mach, p_inf, t_inf, alpha, dtf, p, acc):
     gx, gz = _panel_force(p1 - p_inf, len_lf, phi_lf, True)
     fx += gx
     fz += gz
-    my += _moment(0.5 * l_f, 0.5 * p[P.Z_RAMP], gx, gz, p[P.X_CG], p[P.Z_CG])
+    c = p[P.CAL_FORE_CENTRE]  # the resultant's place along the ramp / L_f: 0.5 for the uniform pressure
+    my += _moment(c * l_f, c * p[P.Z_RAMP], gx, gz, p[P.X_CG], p[P.Z_CG])
     n_f += (p1 - p_inf) * p[P.IPHI_LOWER_F]
     acc = (fx, fz, my, n_f, n_a, shear)
     if p[P.OPT_VISCOUS] > 0.5:
@@ -453,7 +458,7 @@ def _elevator_loads(mach, nu_inf, p_inf, t_inf, alpha, delta_e, eta_a, p):
     if st != OK:
         return fail, de_eff, nan, faces, st
     s_cs = p[P.S_CS]
-    f_el = (p_el - p_eu) * s_cs
+    f_el = (p_el - p_eu) * s_cs * p[P.CAL_ELEVATOR]
     gx, gz = f_el * math.sin(de_eff), f_el * math.cos(de_eff)
     s = 0.0
     gxv = 0.0
@@ -537,7 +542,7 @@ def _piston_loads(acc, q, eta_f_dot, eta_a_dot, p_inf, panels, p1, t1, p_e, t_e,
     dpu = 0.0
     if p_eu > 0.0:
         dpu = _piston_pressure(p_eu, p_eu / (r_gas * t_eu), math.sqrt(gam * r_gas * t_eu), v_up, gam) - p_eu
-    df = (dpl - dpu) * p[P.S_CS]
+    df = (dpl - dpu) * p[P.S_CS] * p[P.CAL_ELEVATOR]
     gx, gz = df * ux, df * uz
     fx += gx
     fz += gz
@@ -644,7 +649,8 @@ def forces_rates_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, q, eta_f_dot, e
         diag[D.ENGINE_MOMENT] = engine_moment
         diag[D.ELEVATOR_FORCE] = f_el
         diag[D.VISCOUS_DRAG] = shear_total
-    return lift, drag, my, thrust, n_f, n_a, OK
+    k = p[P.CAL_LOAD]  # the load factor (1 uncalibrated); the diagnostics are the unscaled flow
+    return k * lift, k * drag, k * my, k * thrust, k * n_f, k * n_a, OK
 
 
 DESIGN_INPUTS = ("(delta_e, phi)", "(0, phi)", "(delta_e, 0)", "(0, 0)")
@@ -666,10 +672,11 @@ def _design_row(out, k, st_in, st_engine, acc_engine, thrust, st_elev, loads, ca
         return st
     acc = _add_elevator(acc_engine, loads, p)
     lift, drag = _wind_axes(acc, ca, sa)
-    out[k, 0] = lift
-    out[k, 1] = drag
-    out[k, 2] = acc[2]
-    out[k, 3] = thrust
+    c = p[P.CAL_LOAD]
+    out[k, 0] = c * lift
+    out[k, 1] = c * drag
+    out[k, 2] = c * acc[2]
+    out[k, 3] = c * thrust
     return OK
 
 
@@ -876,6 +883,10 @@ def pack_parameters(vehicle: Vehicle | None = None, options: ForceOptions | None
     p[P.T_WALL] = options.wall_temperature
     p[P.OPT_ELEVATOR_LOCAL_SLOPE] = float(options.elevator_local_slope)
     p[P.OPT_PISTON] = float(options.piston_theory)
+    cal = vehicle.calibration
+    p[P.CAL_LOAD], p[P.CAL_FORE_CENTRE] = cal.aero_load, cal.forebody_centre
+    p[P.CAL_ELEVATOR] = cal.elevator_effectiveness
+    p[P.CAL_UPPER_FOREBODY] = float(cal.upper_surface == "forebody")
     # panel running lengths as the kernel's panels have them (fore and aft parts continue one boundary layer)
     len_uf = float(p[P.X_CG]) / math.cos(float(p[P.TAU1U]))
     len_ua = (float(p[P.L_TOTAL]) - float(p[P.X_CG])) / math.cos(float(p[P.TAU1U]))
@@ -962,6 +973,13 @@ class ForceModel:
 
     def __repr__(self) -> str:
         return f"ForceModel(vehicle={self.vehicle.hash()[:12]}, options={self.options})"
+
+    def with_calibration(self, calibration) -> ForceModel:
+        """This model with the vehicle's calibration factors replaced (:mod:`ahv.calibration`); ``self``
+        when they are already these."""
+        if calibration == self.vehicle.calibration:
+            return self
+        return ForceModel(self.vehicle.with_calibration(calibration), self.options)
 
     def evaluate(
         self,

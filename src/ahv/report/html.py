@@ -83,11 +83,12 @@ def _table(headers: Sequence[str], body: Sequence[str], cls: str = "") -> str:
     return f"<table{attr}><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
 
 
-def _judged_table(section: str, rows: list, labels: tuple[str, ...]) -> str:
+def _judged_table(section: str | tuple, rows: list, labels: tuple[str, ...]) -> str:
     """Judged numbers: the ``labels`` columns, then paper, ahv, deviation, tolerance, mark and note."""
+    base = (section,) if isinstance(section, str) else tuple(section)
     body = []
     for i, r in enumerate(rows):
-        p = (section, "rows", i)
+        p = (*base, "rows", i)
         cells = [_text(r[k]) for k in labels]
         cells += [
             _cell(r, "paper", p),
@@ -153,6 +154,7 @@ def _nav() -> str:
         ("fig3", "Fig. 3: nominal SCFDM"),
         ("fig4", "Fig. 4: perturbations and disturbances"),
         ("fig2", "Fig. 2: alpha-loop laws"),
+        ("matched", "Paper-matched plant (calibrated, not judged with the above)"),
         ("choices", "Modelling choices"),
         ("provenance", "Provenance"),
         ("files", "Files"),
@@ -164,9 +166,11 @@ def _not_run(what: str) -> str:
     return f'<p class="note">{_e(what)}: not run (see the task list under Provenance).</p>'
 
 
-def _table1(s: Mapping) -> str:
+def _table1(
+    s: Mapping, prefix: tuple = (), heading: str = '<h2 id="table1">Table 1: trim points</h2>'
+) -> str:
     t1 = s.get("table1")
-    out = ['<h2 id="table1">Table 1: trim points</h2>']
+    out = [heading]
     if not t1:
         return "".join(out) + _not_run("Table 1")
     out.append(
@@ -175,10 +179,10 @@ def _table1(s: Mapping) -> str:
         "The paper lists <i>Ma 6.5, H 24 km</i> twice with different values (docs/model-notes.md "
         "§13.11); ours is shown beside both rows, neither is judged.</p>"
     )
-    out.append(_judged_table("table1", t1["rows"], ("condition", "model", "quantity")))
+    out.append(_judged_table((*prefix, "table1"), t1["rows"], ("condition", "model", "quantity")))
     body = []
     for i, r in enumerate(t1.get("trims", [])):
-        p = ("table1", "trims", i)
+        p = (*prefix, "table1", "trims", i)
         body.append(
             _tr(
                 r,
@@ -216,9 +220,13 @@ def _checks_table(rows: Sequence[Mapping], base: Sequence) -> str:
     return _table(("check", "paper", "ahv", "criterion", "mark", "note"), body)
 
 
-def _table2(s: Mapping) -> str:
+def _table2(
+    s: Mapping,
+    prefix: tuple = (),
+    heading: str = '<h2 id="table2">Table 2: modal characteristics at Ma 8, H 26 km</h2>',
+) -> str:
     t2 = s.get("table2")
-    out = ['<h2 id="table2">Table 2: modal characteristics at Ma 8, H 26 km</h2>']
+    out = [heading]
     if not t2:
         return "".join(out) + _not_run("Table 2")
     out.append(
@@ -226,13 +234,13 @@ def _table2(s: Mapping) -> str:
         "participation factors and matched to the paper's by label. Complex pairs: "
         f"{_e(t2.get('comparison', ''))}. Tolerance ±10 % (WCFDM ±3 %).</p>"
     )
-    out.append(_judged_table("table2", t2["rows"], ("model", "mode", "part")))
+    out.append(_judged_table((*prefix, "table2"), t2["rows"], ("model", "mode", "part")))
     out.append("<p>The paper's statements about Table 2:</p>")
-    out.append(_checks_table(t2.get("statements", []), ("table2", "statements")))
+    out.append(_checks_table(t2.get("statements", []), (*prefix, "table2", "statements")))
     for kind, modes in t2.get("modes", {}).items():
         body = []
         for i, m in enumerate(modes):
-            p = ("table2", "modes", kind, i)
+            p = (*prefix, "table2", "modes", kind, i)
             body.append(
                 _tr(
                     None,
@@ -251,13 +259,14 @@ def _table2(s: Mapping) -> str:
     return "".join(out)
 
 
-def _scenario_block(s: Mapping, name: str) -> str:
+def _scenario_block(s: Mapping, name: str, prefix: tuple = ()) -> str:
     sc = s.get("scenarios", {}).get(name)
     if not sc:
         return _not_run(f"scenario {name}")
-    p = ("scenarios", name)
+    p = (*prefix, "scenarios", name)
     info = [
         _tr(None, [_text("description"), _text(sc["description"])]),
+        _tr(None, [_text("calibration"), _text(sc.get("calibration", "none (first principles)"))]),
         _tr(None, [_text("model / force source"), _text(f"{sc['model']} / {sc['force_source']}")]),
         _tr(None, [_text("duration"), _cell(sc, "duration_s", p)]),
         _tr(None, [_text("time step"), _cell(sc, "dt_s", p)]),
@@ -284,17 +293,86 @@ def _scenario_block(s: Mapping, name: str) -> str:
     )
 
 
-def _figure(s: Mapping, out_dir: Path, fig: str, title: str, intro: str) -> str:
-    out = [f'<h2 id="{fig}">{_e(title)}</h2>', f"<p>{_e(intro)}</p>"]
+def _figure(
+    s: Mapping, out_dir: Path, fig: str, title: str, intro: str, prefix: tuple = (), level: int = 2
+) -> str:
+    hid = "_".join((*prefix, fig))
+    out = [f'<h{level} id="{_e(hid)}">{_e(title)}</h{level}>', f"<p>{_e(intro)}</p>"]
     f = s.get("figures", {}).get(fig)
     if not f:
         out.append(_not_run(title))
         names = ("fig2a", "fig2b", "fig2c") if fig == "fig2" else (fig,)
-        out += [_scenario_block(s, n) for n in names if n in s.get("scenarios", {})]
+        out += [_scenario_block(s, n, prefix) for n in names if n in s.get("scenarios", {})]
         return "".join(out)
     out.append(_image(out_dir, f.get("png"), title))
-    out.append(_checks_table(f.get("checks", []), ("figures", fig, "checks")))
-    out += [_scenario_block(s, n) for n in f.get("scenarios", [])]
+    out.append(_checks_table(f.get("checks", []), (*prefix, "figures", fig, "checks")))
+    out += [_scenario_block(s, n, prefix) for n in f.get("scenarios", [])]
+    return "".join(out)
+
+
+def _matched(s: Mapping, out_dir: Path) -> str:
+    """The paper-matched plant: its factors and their plausibility, its counts, Tables 1-2 and Figs. 3-4."""
+    m = s.get("matched")
+    out = ['<h2 id="matched">Paper-matched plant (calibrated; not part of the verdict above)</h2>']
+    if not m:
+        return "".join(out) + '<p class="note">Not run (no calibration given).</p>'
+    p0 = ("matched",)
+    out.append(
+        f'<div class="banner bad" data-path="matched/label">{_e(m.get("label", ""))}</div>'
+        f"<p>{_e(m.get('note', ''))}. It serves a user who wants the paper's controller on a plant that "
+        "behaves like the paper's; the first-principles model above is <code>ahv</code>'s result. Factors "
+        "outside their plausible range and broken physical limits are flagged, not hidden.</p>"
+    )
+    body = []
+    for i, f in enumerate(m.get("factors", [])):
+        p = (*p0, "factors", i)
+        cells = [_text(f["factor"]), _cell(f, "value", p), _cell(f, "default", p)]
+        cells += [_cell(f, "plausible_low", p), _cell(f, "plausible_high", p), _cell(f, "plausible", p, "")]
+        body.append(_tr(f, [*cells, _text(f.get("reason", "")), _text(f.get("acts_on", ""))]))
+    out.append(
+        _table(
+            ("factor", "value", "default", "plausible from", "to", "plausible", "why not", "acts on"), body
+        )
+    )
+    out.append(
+        f'<p>Upper surface: <b data-path="matched/upper_surface">{_e(m.get("upper_surface"))}</b>.</p>'
+    )
+    lim = m.get("coupling_limits", {})
+    body = [
+        _tr(None, [_text(" / ".join(str(k) for k in path[2:])), _cell(parent, key, path[:-1], "")])
+        for path, parent, key in _flatten(lim, (*p0, "coupling_limits"))
+    ]
+    out.append("<p>Physical limits of the inertial coupling (Cauchy-Schwarz bounds, definiteness):</p>")
+    out.append(_table(("item", "value"), body))
+    body = []
+    counts = m.get("counts", {})
+    for section in ("table1", "table2", "figures", "total"):
+        c = counts.get(section)
+        if c is None:
+            continue
+        label = {"table1": "Table 1", "table2": "Table 2", "figures": "Figs. 3-4", "total": "total"}[section]
+        body.append(
+            _tr(
+                None,
+                [_text(label)]
+                + [_cell(c, k, (*p0, "counts", section)) for k in ("pass", "miss", "not_judged")],
+            )
+        )
+    out.append("<p>Marks of the paper-matched plant (apart from the first-principles counts):</p>")
+    out.append(_table(("section", "pass", "miss", "not judged"), body))
+    ft = m.get("force_table")
+    if ft:
+        rows = [_tr(None, [_text(k), _cell(ft, k, (*p0, "force_table"), "")]) for k in ft if k != "formats"]
+        out.append(
+            "<p>Its force table (keyed by the calibrated vehicle):</p>" + _table(("item", "value"), rows)
+        )
+    out.append(_table1(m, p0, '<h3 id="matched_table1">Paper-matched plant: Table 1</h3>'))
+    out.append(_table2(m, p0, '<h3 id="matched_table2">Paper-matched plant: Table 2</h3>'))
+    for fig, title in (("fig3", "Fig. 3 (nominal SCFDM)"), ("fig4", "Fig. 4 (perturbations, disturbances)")):
+        intro = (
+            "The same scenario on the paper-matched plant (the controller's design model is calibrated too)."
+        )
+        out.append(_figure(m, out_dir, fig, f"Paper-matched plant: {title}", intro, p0, level=3))
     return "".join(out)
 
 
@@ -415,6 +493,7 @@ def render_report(summary: Mapping[str, Any], out_dir: str | Path) -> str:
             "The alpha-loop laws on Fig. 3's commands: parameter adaptive (the paper's) against "
             "uncertainty estimation with a large and a small learning gain.",
         ),
+        _matched(s, out_dir),
         _choices(s),
         _provenance(s),
         _files(s),

@@ -18,6 +18,12 @@ the next safe point (between tasks, or between a task's simulation, files and fi
 most; a first build of the force table runs to its end), never inside a C library; a second Ctrl-C stops
 at once.
 
+The *paper-matched plant* (:func:`reproduce`'s ``calibration``, default the shipped ``chen2020-matched``:
+the calibration factors of :mod:`ahv.calibration` fitted to the paper's Tables 1-2) is run beside the
+first-principles model by the ``matched_*`` tasks: Tables 1-2 and Figs. 3-4 again, under
+``summary["matched"]``, clearly labelled and counted apart (``summary["matched"]["counts"]``), so that the
+first-principles verdict (``summary["counts"]``) is that of the uncalibrated model alone.
+
 ``quick=True`` (``ahv reproduce --quick``) changes only the simulations: the direct force kernel instead of
 the 7-D table (no table to build or load) and :data:`QUICK_DURATION_S` s instead of 100 s; the judging
 criteria are the same. Tables 1-2 always use the direct (first-principles) forces.
@@ -82,11 +88,27 @@ TASK_TITLES = {
     "fig2b": "Fig. 2 (b): uncertainty estimation, large learning gain",
     "fig2c": "Fig. 2 (c): uncertainty estimation, small learning gain",
     "fig2": "Fig. 2: comparison of the alpha-loop laws",
+    "matched_table1": "Paper-matched plant: Table 1 trims",
+    "matched_table2": "Paper-matched plant: Table 2 modes at M 8 / 26 km",
+    "matched_force_table": "Paper-matched plant: its 7-D force table (load, or build once and cache)",
+    "matched_fig3": "Paper-matched plant: Fig. 3, nominal SCFDM run",
+    "matched_fig4": "Paper-matched plant: Fig. 4, perturbed and disturbed SCFDM run",
 }
 """Task name -> title, in run order."""
+MATCHED_TASKS = tuple(n for n in TASK_TITLES if n.startswith("matched_"))
+"""The tasks of the paper-matched plant (run when :func:`reproduce` has a ``calibration``)."""
+MATCHED_CALIBRATION = "chen2020-matched"
+"""The default calibration of the paper-matched plant (:mod:`ahv.calibration`)."""
+_MATCHED_FIGS = {"matched_fig3": "fig3", "matched_fig4": "fig4"}
 _NEEDS = {"fig2": ("fig2a", "fig2b", "fig2c")}
 _MODEL_NAMES = {"rigid": "rigid", "weak": "WCFDM (weak)", "strong": "SCFDM (strong)"}
-_FIG_FILES = {"fig3": "figures/fig3.png", "fig4": "figures/fig4.png", "fig2": "figures/fig2.png"}
+_FIG_FILES = {
+    "fig3": "figures/fig3.png",
+    "fig4": "figures/fig4.png",
+    "fig2": "figures/fig2.png",
+    "matched_fig3": "figures/matched_fig3.png",
+    "matched_fig4": "figures/matched_fig4.png",
+}
 
 
 class Reporter(Protocol):
@@ -258,6 +280,7 @@ def _provenance(ctx: _Context, command: Sequence[str] | None) -> dict[str, Any]:
         "force_options": fm.options.to_dict(),
         "dynamics_options": dataclasses.asdict(ctx.dynamics_options),
         "tables_force_source": "direct (first-principles kernel)",
+        "matched_calibration": ctx.matched.name if ctx.matched is not None else "none (not run)",
         "simulation_force_source": ctx.sim_force_source_text(),
         "quick_changes": (
             f"simulations on the direct force kernel, {QUICK_DURATION_S:g} s each instead of the scenarios' "
@@ -311,6 +334,17 @@ class _InterruptGuard:
 
 # --- context ------------------------------------------------------------------------------------------------
 @dataclass
+class _Matched:
+    """The paper-matched plant: its calibration, force model, force table, results and summary section."""
+
+    name: str
+    force_model: Any
+    section: dict
+    table: Any = None
+    results: dict = field(default_factory=dict)
+
+
+@dataclass
 class _Context:
     out: Path
     quick: bool
@@ -322,6 +356,7 @@ class _Context:
     results: dict = field(default_factory=dict)
     table: Any = None
     interrupts: _InterruptGuard = field(default_factory=_InterruptGuard)
+    matched: _Matched | None = None
 
     def checkpoint(self) -> None:
         """A safe point to stop at after Ctrl-C (see :class:`_InterruptGuard`)."""
@@ -400,13 +435,18 @@ def _table1_row(
 
 
 def _task_table1(ctx: _Context) -> None:
+    ctx.summary["table1"] = _table1(ctx, ctx.force_model)
+
+
+def _table1(ctx: _Context, force_model: Any) -> dict:
+    """Table 1's rows (paper, ours, deviation, tolerance, mark) and the trims, for one plant."""
     from ahv.analysis.trim import trim
     from ahv.dynamics import DynamicModel
     from ahv.errors import AhvError
 
     models = {
-        "rigid": DynamicModel("rigid", ctx.force_model, ctx.dynamics_options),
-        "flexible": DynamicModel("weak", ctx.force_model, ctx.dynamics_options),
+        "rigid": DynamicModel("rigid", force_model, ctx.dynamics_options),
+        "flexible": DynamicModel("weak", force_model, ctx.dynamics_options),
     }
     trims: dict[tuple, Any] = {}
     trim_rows = []
@@ -448,28 +488,13 @@ def _task_table1(ctx: _Context) -> None:
             for quantity, paper in prow[model].items():
                 ours = None if op is None else float(getattr(op, quantity))
                 rows.append(_table1_row(prow, model, quantity, paper, ours, error))
-    ctx.summary["table1"] = {
+    return {
         "force_source": "direct",
         "note": "the flexible trim is the weak model's; the strong model shares it "
         "(paper remark under Table 1)",
         "rows": rows,
         "trims": trim_rows,
     }
-
-
-def _match(paper_values: Sequence[complex], candidates: list) -> list:
-    """Greedy nearest match of each paper eigenvalue to one of ``candidates`` (same label), by |d lambda|."""
-    free = list(candidates)
-    out = []
-    for p in paper_values:
-        if not free:
-            out.append(None)
-            continue
-        p = complex(p)
-        best = min(free, key=lambda m: abs(m.eigenvalue - p) / max(abs(p), 1e-12))
-        free.remove(best)
-        out.append(best)
-    return out
 
 
 def _eig_row(
@@ -494,17 +519,27 @@ def _eig_row(
 
 
 def _task_table2(ctx: _Context) -> None:
+    ctx.summary["table2"] = _table2(ctx, ctx.force_model)
+
+
+def _table2(ctx: _Context, force_model: Any) -> dict:
+    """Table 2's rows, the Sec. 2 statements and every eigenvalue, for one plant."""
+    import warnings
+
     from ahv.analysis.linearize import linearize
-    from ahv.analysis.modes import modes
+    from ahv.analysis.modes import match_modes, modes
     from ahv.analysis.trim import trim
     from ahv.dynamics import DynamicModel
+    from ahv.dynamics.coupling import PhysicalLimitWarning
 
     rows: list[dict] = []
     listing: dict[str, list] = {}
     found_by_kind: dict[str, list] = {}
     for kind in ("rigid", "weak", "strong"):
         ctx.checkpoint()
-        dyn = DynamicModel(kind, ctx.force_model, ctx.dynamics_options)
+        with warnings.catch_warnings():  # a calibration's physical limits are reported in its own section
+            warnings.simplefilter("ignore", PhysicalLimitWarning)
+            dyn = DynamicModel(kind, force_model, ctx.dynamics_options)
         lin = linearize(dyn, trim(dyn, 8.0, 26_000.0))
         found = modes(lin)
         found_by_kind[kind] = found
@@ -521,7 +556,7 @@ def _task_table2(ctx: _Context) -> None:
             for m in found
         ]
         for label, values in PAPER_TABLE_2[kind].items():
-            matched = _match(values, [m for m in found if m.label == label])
+            matched = match_modes(values, [m for m in found if m.label == label])
             for i, (p, m) in enumerate(zip(values, matched, strict=True)):
                 p = complex(p)
                 missing = "no mode with this label" if m is None else ""
@@ -538,7 +573,7 @@ def _task_table2(ctx: _Context) -> None:
                     ):
                         rows.append(_eig_row(kind, label, i, part, pv, ov, note))
     statements = _table2_statements(found_by_kind)
-    ctx.summary["table2"] = {
+    return {
         "force_source": "direct",
         "comparison": "real and imaginary parts judged separately, relative to the paper's value",
         "rows": rows,
@@ -590,12 +625,17 @@ def _table2_statements(found: dict[str, list]) -> list[dict]:
 
 
 def _task_force_table(ctx: _Context) -> None:
+    ctx.table, ctx.summary["provenance"]["force_table"] = _force_table(ctx.force_model)
+
+
+def _force_table(force_model: Any) -> tuple[Any, dict]:
+    """The cached default-grid table of ``force_model`` (keyed by its vehicle, calibration included)."""
     from ahv.table import cached_table
 
     t0 = time.perf_counter()
-    ctx.table = cached_table(ctx.force_model, progress=False)
-    attrs = dict(getattr(ctx.table, "attrs", {}) or {})
-    ctx.summary["provenance"]["force_table"] = {
+    table = cached_table(force_model, progress=False)
+    attrs = dict(getattr(table, "attrs", {}) or {})
+    return table, {
         "grid": "default",
         "cache_key": str(attrs.get("cache_key", "")),
         "created_utc": str(attrs.get("created_utc", "")),
@@ -635,7 +675,7 @@ def _envelope_note(result: Any, table: Any) -> str:
     return "; ".join(near)
 
 
-def _scenario_entry(ctx: _Context, name: str, result: Any, files: dict, metrics: dict) -> dict[str, Any]:
+def _scenario_entry(name: str, result: Any, files: dict, metrics: dict, table: Any) -> dict[str, Any]:
     from ahv.sim.metrics import METRIC_UNITS
 
     s = result.scenario
@@ -670,10 +710,11 @@ def _scenario_entry(ctx: _Context, name: str, result: Any, files: dict, metrics:
         )
     note = ""
     if result.status == "envelope" and s.force_source == "table":
-        note = _envelope_note(result, ctx.table)
+        note = _envelope_note(result, table)
     return {
         "scenario": name,
         "description": s.description,
+        "calibration": s.calibration or "none (first principles)",
         "model": s.model,
         "force_source": s.force_source,
         "duration_s": s.duration_s,
@@ -706,42 +747,76 @@ def _save_png(ctx: _Context, rel: str, plot: Callable[[Path], Any]) -> str:
     return ctx.add_file(path)
 
 
-def _run_scenario(ctx: _Context, name: str) -> Any:
+def _run_scenario(ctx: _Context, name: str, matched: bool = False) -> Any:
+    import warnings
+
+    from ahv.dynamics.coupling import PhysicalLimitWarning
     from ahv.sim.metrics import compute_metrics
     from ahv.sim.simulate import simulate
 
     s = ctx.scenario(name)
-    result = simulate(s, force_model=ctx.force_model, table=ctx.table if s.force_source == "table" else None)
+    fm, table, section, results, where = ctx.force_model, ctx.table, ctx.summary, ctx.results, "timeseries"
+    if matched:
+        m = ctx.matched
+        assert m is not None
+        s = s.model_copy(update={"calibration": m.name})
+        fm, table, section, results, where = (
+            m.force_model,
+            m.table,
+            m.section,
+            m.results,
+            "timeseries/matched",
+        )
+    table = table if s.force_source == "table" else None
+    with warnings.catch_warnings():  # a calibration's broken limits are listed in its own section
+        warnings.simplefilter("ignore", PhysicalLimitWarning)
+        result = simulate(s, force_model=fm, table=table)
     ctx.checkpoint()
-    saved = result.save(ctx.out / "timeseries", ("netcdf", "csv"))
+    saved = result.save(ctx.out / where, ("netcdf", "csv"))
     files = {fmt: ctx.add_file(p) for fmt, p in saved.items()}
     ctx.checkpoint()
-    ctx.results[name] = result
-    ctx.summary["scenarios"][name] = _scenario_entry(ctx, name, result, files, compute_metrics(result))
+    results[name] = result
+    section["scenarios"][name] = _scenario_entry(name, result, files, compute_metrics(result), table)
     return result
 
 
-def _figure_task(fig: str) -> Callable[[_Context], None]:
+def _figure_task(fig: str, matched: bool = False) -> Callable[[_Context], None]:
     def run(ctx: _Context) -> None:
         from ahv.report.checks import figure_checks
         from ahv.sim.plots import plot_fig3, plot_fig4
 
-        result = _run_scenario(ctx, fig)
+        section = ctx.matched.section if matched and ctx.matched is not None else ctx.summary
+        result = _run_scenario(ctx, fig, matched)
         plot = plot_fig3 if fig == "fig3" else plot_fig4
-        png = _save_png(ctx, _FIG_FILES[fig], lambda p: plot(result, p))
+        png = _save_png(ctx, _FIG_FILES[f"matched_{fig}" if matched else fig], lambda p: plot(result, p))
         ctx.checkpoint()
         ref = None
-        if fig == "fig4" and "fig3" in ctx.summary["scenarios"]:
-            ref_rows = ctx.summary["scenarios"]["fig3"]["metrics"]
+        if fig == "fig4" and "fig3" in section["scenarios"]:
+            ref_rows = section["scenarios"]["fig3"]["metrics"]
             ref = next((r["value"] for r in ref_rows if r["metric"] == "V_settling_time_1ms_s"), None)
             ref = math.nan if ref is None else ref
-        ctx.summary["figures"][fig] = {
+        section["figures"][fig] = {
             "png": png,
             "scenarios": [fig],
             "checks": figure_checks(fig, result, ref),
         }
 
     return run
+
+
+def _task_matched_table1(ctx: _Context) -> None:
+    assert ctx.matched is not None
+    ctx.matched.section["table1"] = _table1(ctx, ctx.matched.force_model)
+
+
+def _task_matched_table2(ctx: _Context) -> None:
+    assert ctx.matched is not None
+    ctx.matched.section["table2"] = _table2(ctx, ctx.matched.force_model)
+
+
+def _task_matched_force_table(ctx: _Context) -> None:
+    assert ctx.matched is not None
+    ctx.matched.table, ctx.matched.section["force_table"] = _force_table(ctx.matched.force_model)
 
 
 def _scenario_task(name: str) -> Callable[[_Context], None]:
@@ -779,11 +854,17 @@ _TASK_FUNCS: dict[str, Callable[[_Context], None]] = {
     "fig2b": _scenario_task("fig2b"),
     "fig2c": _scenario_task("fig2c"),
     "fig2": _task_fig2,
+    "matched_table1": _task_matched_table1,
+    "matched_table2": _task_matched_table2,
+    "matched_force_table": _task_matched_force_table,
+    "matched_fig3": _figure_task("fig3", matched=True),
+    "matched_fig4": _figure_task("fig4", matched=True),
 }
 
 
 def task_names() -> tuple[str, ...]:
-    """All task names in run order (``force_table`` runs only when a simulation uses the table)."""
+    """All task names in run order (``force_table`` and ``matched_force_table`` run only when a simulation
+    uses the table; the ``matched_*`` tasks only with a ``calibration``)."""
     return tuple(TASK_TITLES)
 
 
@@ -799,6 +880,8 @@ def _one_line(exc: BaseException) -> str:
 
 def _write(ctx: _Context) -> None:
     ctx.summary["counts"] = count_marks(ctx.summary)
+    if ctx.summary.get("matched"):
+        ctx.summary["matched"]["counts"] = count_marks(ctx.summary["matched"])
     done = [t for t in ctx.summary["tasks"] if t["status"] == "done"]
     ctx.summary["provenance"]["total_task_seconds"] = sum(t["seconds"] or 0.0 for t in done)
     for rel in ("summary.json", "report.html"):
@@ -814,6 +897,65 @@ def _write_report(ctx: _Context) -> None:
     write_text_atomic(ctx.out / "report.html", render_report(ctx.summary, ctx.out))
 
 
+def _matched_calibration(calibration: str | None) -> Any:
+    """The Calibration of ``calibration`` (None for no matched plant); a bad one is an InputError."""
+    from ahv.calibration import NONE_NAMES, load_calibration
+    from ahv.errors import ConfigError
+
+    if calibration is None or calibration in NONE_NAMES:
+        return None
+    try:
+        return load_calibration(calibration)
+    except ConfigError as exc:
+        raise InputError(str(exc)) from None
+
+
+def _matched_plant(ctx: _Context, name: str, cal: Any) -> _Matched:
+    """The paper-matched plant and its summary section: the factors, their plausibility and the physical
+    limits of the inertial coupling (:mod:`ahv.dynamics.coupling`), filled by the ``matched_*`` tasks."""
+    from ahv.calibration import DEFAULT_CALIBRATION, FACTORS
+    from ahv.dynamics.coupling import coupling_limits
+
+    fm = ctx.force_model.with_calibration(cal)
+    limits = coupling_limits(fm.vehicle, ctx.dynamics_options.psi_a_sign)
+    implausible = cal.implausible()
+    factors = []
+    for f, meta in FACTORS.items():
+        lo, hi = (0.0, limits.cauchy_schwarz_limit) if f == "inertial_coupling" else meta["plausible"]
+        reason = "; ".join(limits.violations) if f == "inertial_coupling" else implausible.get(f, "")
+        factors.append(
+            {
+                "id": f"factor.{f}",
+                "factor": f,
+                "value": getattr(cal, f),
+                "default": getattr(DEFAULT_CALIBRATION, f),
+                "plausible_low": lo,
+                "plausible_high": hi,
+                "plausible": not reason,
+                "reason": reason,
+                "acts_on": meta["acts_on"],
+                "formats": {"value": "{:.4g}", "default": "{:g}", "plausible_low": "{:.4g}",
+                            "plausible_high": "{:.4g}"},
+            }
+        )  # fmt: skip
+    section = {
+        "calibration": name,
+        "label": f"paper-matched plant (calibration {name}): NOT the first-principles model",
+        "note": "the calibration factors of ahv.calibration fitted to the paper's Tables 1-2 at M 8 / 26 km "
+        "(docs/fidelity.md); counted apart from the first-principles verdict",
+        "factors": factors,
+        "upper_surface": cal.upper_surface,
+        "coupling_limits": limits.to_dict(),
+        "vehicle_hash": fm.vehicle.hash(),
+        "counts": {},
+        "table1": None,
+        "table2": None,
+        "scenarios": {},
+        "figures": {},
+    }
+    return _Matched(name, fm, section)
+
+
 def reproduce(
     out: str | os.PathLike[str] = "reproduction",
     *,
@@ -822,6 +964,7 @@ def reproduce(
     force_source: str | None = None,
     reporter: Reporter | None = None,
     command: Sequence[str] | None = None,
+    calibration: str | None = MATCHED_CALIBRATION,
 ) -> dict[str, Any]:
     """Regenerate the paper's Tables 1-2 and Figs. 2-4 into ``out`` (files: module docstring).
 
@@ -839,6 +982,10 @@ def reproduce(
         Progress events (default: none).
     command : sequence of str, optional
         The command line, recorded in the provenance.
+    calibration : str, optional
+        The paper-matched plant's calibration (a shipped name or a file, :func:`ahv.calibration.
+        load_calibration`), run by the ``matched_*`` tasks beside the first-principles model; ``None`` or
+        ``"none"``: no matched plant. Default :data:`MATCHED_CALIBRATION`.
 
     Returns
     -------
@@ -849,7 +996,8 @@ def reproduce(
     Raises
     ------
     InputError
-        Unknown task or force source, or an output directory that cannot be written (before any work).
+        Unknown task or force source, a bad calibration, or an output directory that cannot be written
+        (before any work).
     KeyboardInterrupt
         Re-raised after ``summary.json`` (marking the current task ``interrupted`` and the rest ``not
         run``) and ``report.html`` with the finished parts have been written. A Ctrl-C (SIGINT) is
@@ -867,6 +1015,12 @@ def reproduce(
         raise InputError(f"unknown task(s) {', '.join(sorted(unknown))}; valid: {', '.join(TASK_TITLES)}")
     for name in list(wanted):
         wanted |= set(_NEEDS.get(name, ()))
+    matched_calibration = _matched_calibration(calibration)
+    if matched_calibration is None:
+        asked = sorted(wanted & set(MATCHED_TASKS)) if only is not None else []
+        if asked:
+            raise InputError(f"task(s) {', '.join(asked)} need a calibration (the paper-matched plant)")
+        wanted -= set(MATCHED_TASKS)
     out_dir = prepare_output_dir(out)
     reporter = reporter or _NullReporter()
     summary: dict[str, Any] = {
@@ -884,14 +1038,19 @@ def reproduce(
         "table2": None,
         "scenarios": {},
         "figures": {},
+        "matched": None,
         "modelling_choices": [],
         "files": [],
     }
     ctx = _Context(out_dir, quick, force_source, summary, ForceModel(), DynamicsOptions())
-    if only is None or "force_table" not in only:
-        wanted.discard("force_table")  # needed only by simulations on the table (added below)
-    if ctx.needs_table() and any(n in wanted for n in SCENARIOS):
-        wanted.add("force_table")
+    if matched_calibration is not None:
+        ctx.matched = _matched_plant(ctx, str(calibration), matched_calibration)
+        summary["matched"] = ctx.matched.section
+    for table_task, figs in (("force_table", SCENARIOS), ("matched_force_table", tuple(_MATCHED_FIGS))):
+        if only is None or table_task not in only:
+            wanted.discard(table_task)  # needed only by simulations on the table (added below)
+        if ctx.needs_table() and any(n in wanted for n in figs):
+            wanted.add(table_task)
     names = [n for n in TASK_TITLES if n in wanted]
     summary["provenance"] = _provenance(ctx, command)
     from ahv.report.choices import modelling_choices
@@ -913,12 +1072,14 @@ def reproduce(
                 ctx.checkpoint()
                 task = tasks[name]
                 needs = list(_NEEDS.get(name, ()))
+                table_task = "matched_force_table" if name in _MATCHED_FIGS else "force_table"
+                scenario = _MATCHED_FIGS.get(name, name)
                 if (
-                    name in SCENARIOS
-                    and "force_table" in tasks
-                    and ctx.scenario(name).force_source == "table"
+                    scenario in SCENARIOS
+                    and table_task in tasks
+                    and ctx.scenario(scenario).force_source == "table"
                 ):
-                    needs.append("force_table")
+                    needs.append(table_task)
                 missing = [n for n in needs if tasks.get(n, {}).get("status") != "done"]
                 if missing:
                     task |= {"status": "skipped", "seconds": 0.0, "error": f"needs {', '.join(missing)}"}

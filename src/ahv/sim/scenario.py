@@ -416,6 +416,11 @@ class Scenario(_Model):
     commands, controller, perturbation, disturbance, plant, initial_offset
         See :class:`Commands`, :class:`Controller`, :class:`Perturbation`, :class:`Disturbance`,
         :class:`Plant`, :class:`InitialOffset`.
+    calibration : str, optional
+        Calibration of the plant (and of the controller's design model): a shipped name such as
+        ``"chen2020-matched"`` or the path of a TOML file with a ``[calibration]`` table
+        (:func:`ahv.calibration.load_calibration`); default none, the first-principles model. Absent from
+        :meth:`to_dict` when unset.
     """
 
     name: str = Field(min_length=1)
@@ -432,6 +437,19 @@ class Scenario(_Model):
     disturbance: Disturbance = Disturbance()
     plant: Plant = Plant()
     initial_offset: InitialOffset = InitialOffset()
+    calibration: str | None = Field(None, min_length=1)
+
+    @field_validator("calibration")
+    @classmethod
+    def _check_calibration(cls, value: str | None) -> str | None:
+        if value is not None:
+            from ahv.calibration import load_calibration
+
+            try:
+                load_calibration(value)
+            except ConfigError as exc:
+                raise ValueError(str(exc)) from None
+        return value
 
     @model_validator(mode="after")
     def _check_steps(self) -> Scenario:
@@ -462,8 +480,12 @@ class Scenario(_Model):
         return self.disturbance.enabled or self.perturbation.active
 
     def to_dict(self) -> dict[str, Any]:
-        """The scenario as plain JSON/TOML types (every field, defaults included)."""
-        return self.model_dump(mode="json")
+        """The scenario as plain JSON/TOML types (every field, defaults included; ``calibration`` only when
+        set)."""
+        out = self.model_dump(mode="json")
+        if out.get("calibration") is None:
+            del out["calibration"]
+        return out
 
     def to_toml(self) -> str:
         """The scenario as a TOML document that :func:`load_scenario` reads back to an equal scenario.

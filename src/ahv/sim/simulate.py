@@ -135,9 +135,11 @@ def simulate(scenario, *, force_model=None, table=None, progress: bool = False):
     scenario : Scenario
         Flight condition, model, commands, controller, perturbation, disturbance, dt, duration, save rate.
     force_model : ForceModel, optional
-        Vehicle and force options (default: the paper vehicle).
+        Vehicle and force options (default: the paper vehicle). A scenario ``calibration`` replaces the
+        vehicle's calibration factors (:mod:`ahv.calibration`).
     table : ForceTable, optional
-        Force table for ``force_source = "table"`` (default: the cached default table of ``force_model``).
+        Force table for ``force_source = "table"`` (default: the cached default table of the calibrated
+        ``force_model``). A table built for another calibration raises :class:`~ahv.errors.ConfigError`.
     progress : bool
         Show a progress bar for building the force table, if one is needed, and a notice on stderr while
         numba compiles the kernels (the first run after an install).
@@ -147,10 +149,18 @@ def simulate(scenario, *, force_model=None, table=None, progress: bool = False):
 
     t_wall = time.perf_counter()
     fm = force_model or ForceModel()
+    if scenario.calibration is not None:
+        from ahv.calibration import load_calibration
+
+        fm = fm.with_calibration(load_calibration(scenario.calibration))
     if scenario.force_source == "table" and table is None:
         from ahv.table import cached_table
 
         table = cached_table(fm, progress=progress)
+    elif scenario.force_source == "table":
+        from ahv.calibration import check_table_calibration
+
+        check_table_calibration(table, fm.vehicle)
     with _compile_notice(progress):  # the trim and the run compile on a first run
         tab = table if scenario.force_source == "table" else None
         p = scenario.perturbation
