@@ -218,7 +218,8 @@ def test_report_in_headless_chromium_dom_has_tables_and_loaded_images(quick, sum
         assert ids <= dom.row_ids, f"{section} rows missing from the DOM"
     assert dom.n_rows > 100
     pngs = [src for src in dom.images if src.startswith("data:image/png;base64,")]
-    assert len(pngs) == 3 == len(dom.images)  # Fig. 3, Fig. 4, Fig. 2: all embedded, nothing external
+    # Fig. 3, Fig. 4, Fig. 2 and the paper-matched plant's Figs. 3-4: all embedded, nothing external
+    assert len(pngs) == 5 == len(dom.images)
     for src in pngs:
         data = base64.b64decode(src.split(",", 1)[1], validate=True)
         image = matplotlib.image.imread(io.BytesIO(data), format="png")
