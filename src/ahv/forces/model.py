@@ -596,6 +596,9 @@ def forces_rates_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, q, eta_f_dot, e
     The sum of the sections of model notes §7: 1-4 (free stream, upper surface, lower forebody, capture,
     nacelle: :func:`_fore_sections`), 5 engine, 6 aftbody, 7 elevator, 8 optional piston theory, 9 wind
     axes. :func:`design_forces_kernel` composes the same sections for the controller's design model.
+    The vehicle's calibration factors (:mod:`ahv.calibration`, neutral by default) enter through ``p``: the
+    load factor on all six outputs, the ramp resultant's arm, the elevator's pressure force and the upper
+    surface's reading; the diagnostics are those of the unscaled flow.
     """
     nan = np.nan
     st = _input_status(h, v, alpha, eta_f, eta_a, delta_e, phi)

@@ -28,6 +28,13 @@ def _on(flag: bool) -> str:
     return "on" if flag else "off"
 
 
+def _calibration_text(cal: Any) -> str:
+    changed = cal.changed()
+    if not changed:
+        return "none (first principles)"
+    return ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}" for k, v in changed.items())
+
+
 def modelling_choices(force_model: Any, dynamics_options: Any, scenarios: dict[str, Any]) -> list[dict]:
     """The open modelling choices with the settings of this run.
 
@@ -172,6 +179,15 @@ def modelling_choices(force_model: Any, dynamics_options: Any, scenarios: dict[s
             "two rows with one label",
             "ours shown beside both, neither judged",
             "the first repeats the M 8 eta values exactly",
+            "fidelity",
+        ),
+        (
+            "Calibration factors (ahv.calibration)",
+            "none: the paper's model is not disclosed beyond its appendix",
+            f"the verdict's plant: {_calibration_text(v.calibration)}; the paper-matched plant "
+            "(chen2020-matched) is shown apart",
+            "no defensible reading reaches Tables 1-2 (two independent corrections are needed); a fit to "
+            "them is labelled a calibration, with its implausible factors flagged",
             "fidelity",
         ),
         (
