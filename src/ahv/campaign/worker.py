@@ -192,13 +192,18 @@ def run_task(task: RunTask) -> RunOutcome:
     try:
         if task.fault is not None:
             task.fault.fire(task.index)
+        import warnings
+
+        from ahv.dynamics.coupling import PhysicalLimitWarning
         from ahv.sim.metrics import compute_metrics
         from ahv.sim.scenario import Scenario
         from ahv.sim.simulate import simulate
 
         scenario = Scenario.model_validate(task.scenario)
         table = _table(scenario.calibration) if scenario.force_source == "table" else None
-        result = simulate(scenario, force_model=_force_model(scenario.calibration), table=table)
+        with warnings.catch_warnings():  # a calibration's broken physical limits: reported by the driver
+            warnings.simplefilter("ignore", PhysicalLimitWarning)
+            result = simulate(scenario, force_model=_force_model(scenario.calibration), table=table)
         metrics = {k: float(v) for k, v in compute_metrics(result).items() if k != "status"}
         k = max(1, int(task.decimate))
         t = np.array(result.t[::k])

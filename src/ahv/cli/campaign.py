@@ -14,7 +14,14 @@ from typing import Annotated, Any
 
 import typer
 
-from ahv.cli.common import CalibrationOption, JsonOption, calibration_reference, command, emit
+from ahv.cli.common import (
+    CalibrationOption,
+    JsonOption,
+    calibration_reference,
+    command,
+    emit,
+    warn_calibration,
+)
 from ahv.errors import ConfigError, InputError
 
 __all__ = ["RichProgress", "campaign"]
@@ -131,8 +138,14 @@ def campaign(
         if workers is not None and workers < 1:
             raise ConfigError(f"--workers={workers} must be >= 1")
         executor = make_executor(workers=workers, scheduler=scheduler, dask_local=dask_local, serial=serial)
+        base_calibration = spec.base_scenario().calibration
     except ConfigError as exc:
         raise InputError(str(exc)) from None
+    if base_calibration is not None:  # its implausible factors and broken limits, once, here
+        from ahv.calibration import load_calibration
+        from ahv.vehicle import Vehicle
+
+        warn_calibration(Vehicle().with_calibration(load_calibration(base_calibration)))
 
     from ahv.campaign.runner import run_campaign
 

@@ -74,18 +74,25 @@ def simulate(
             raise InputError(f"--format={fmt!r} must be one of {', '.join(FORMATS)}")
     spec = _load_scenario_arg(scenario)  # validate before importing (and compiling) the kernel
     if calibration is not None:  # the scenario's calibration field, as a file of it would set it
-        from ahv.calibration import load_calibration
         from ahv.sim.scenario import Scenario
-        from ahv.vehicle import Vehicle
 
         spec = Scenario.model_validate(
             spec.model_dump() | {"calibration": calibration_reference(calibration)}
         )
+    if spec.calibration is not None:  # its implausible factors and broken limits, one line each
+        from ahv.calibration import load_calibration
+        from ahv.vehicle import Vehicle
+
         warn_calibration(Vehicle().with_calibration(load_calibration(spec.calibration)))
 
+    import warnings
+
+    from ahv.dynamics.coupling import PhysicalLimitWarning
     from ahv.sim.simulate import simulate as run_scenario
 
-    result = run_scenario(spec, progress=not json_out and sys.stderr.isatty())
+    with warnings.catch_warnings():  # reported above, one line each
+        warnings.simplefilter("ignore", PhysicalLimitWarning)
+        result = run_scenario(spec, progress=not json_out and sys.stderr.isatty())
     paths = result.save(out, chosen)
     if plot:
         from ahv.sim.plots import plot_fig3, plot_fig4
