@@ -327,7 +327,8 @@ def _matched(s: Mapping, out_dir: Path) -> str:
     for i, f in enumerate(m.get("factors", [])):
         p = (*p0, "factors", i)
         cells = [_text(f["factor"]), _cell(f, "value", p), _cell(f, "default", p)]
-        cells += [_cell(f, "plausible_low", p), _cell(f, "plausible_high", p), _cell(f, "plausible", p, "")]
+        flag = "" if f["plausible"] else "miss"
+        cells += [_cell(f, "plausible_low", p), _cell(f, "plausible_high", p), _cell(f, "plausible", p, flag)]
         body.append(_tr(f, [*cells, _text(f.get("reason", "")), _text(f.get("acts_on", ""))]))
     out.append(
         _table(
