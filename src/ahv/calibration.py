@@ -1,10 +1,10 @@
 """Calibration factors: named, bounded model parameters for matching reference data (``[calibration]``).
 
 A first-principles model is often calibrated to reference data (CFD, wind tunnel, flight test, or a published
-model) through a few factors on its physics. ``ahv`` has five; every one is neutral by default (1.0, the
-panel centre, or the first-principles reading), so that the default model is the uncalibrated one, bit for
-bit. They are fitted by :func:`ahv.analysis.calibrate.calibrate` (``ahv calibrate``); docs/fidelity.md
-lists what each does to which number of the paper's Tables 1-2.
+model) through a few factors on its physics. ``ahv`` has five factors and one reading; every one is
+neutral by default (1.0, the panel centre, or the first-principles reading), so that the default model is
+the uncalibrated one, bit for bit. They are fitted by :func:`ahv.analysis.calibrate.calibrate`
+(``ahv calibrate``); docs/fidelity.md lists what each does to which number of the paper's Tables 1-2.
 
 =========================  ================  =========  ==============  ==================================
 field (TOML key)           acts on           default    valid (hard)    plausible (physics)
@@ -17,6 +17,8 @@ field (TOML key)           acts on           default    valid (hard)    plausibl
 (``..._ratio``)            moment arm
 ``elevator_effectiveness`` elevator pressure  1.0        [0, 2]          [0.8, 1.1]
 (``..._ratio``)            force
+``rigid_mass``             rigid-body mass    1.0        [0.5, 2]        [0.9, 1.1]
+(``..._ratio``)            m in the EOM
 ``upper_surface``          upper-surface      "split"    "split",        "split" (the beams are clamped
                            panel rotation                "forebody"      at the CG)
 =========================  ================  =========  ==============  ==================================
@@ -38,13 +40,17 @@ field (TOML key)           acts on           default    valid (hard)    plausibl
 * ``elevator_effectiveness`` k_e multiplies the elevator's pressure (normal) force, hence its lift, drag,
   moment and its point load on the aft beam, as a loss of dynamic pressure at the control surface (shock
   layer, separation) would. Friction on the plate is not scaled.
+* ``rigid_mass`` k_m multiplies the rigid-body mass m in the equations of motion (the beams and I_y keep
+  their appendix values): more lift demand at the same loads, the alternative to a load factor that the
+  investigation of Table 1 found (m x 1.37-1.42); it also weakens the SCFDM's heave coupling lambda^2 / m.
 * ``upper_surface``: ``"split"`` (default) cuts the upper surface at the CG, each half rotating with its
   own beam (model notes §1.3); ``"forebody"`` reads it as one panel rotating with the forebody (the fore
   beam's tip slope), its loads still carried by the beam beneath each half (model notes §13.4).
 
-Only the inertial coupling acts in the equations of motion (:func:`ahv.dynamics.eom.pack_dynamics`); the
-other four act inside the force model (:func:`ahv.forces.model.pack_parameters`), so a force table built
-from a calibrated vehicle holds calibrated forces. The factors are part of the
+The inertial coupling and the rigid mass act in the equations of motion
+(:func:`ahv.dynamics.eom.pack_dynamics`); the other four act inside the force model
+(:func:`ahv.forces.model.pack_parameters`), so a force table built from a calibrated vehicle holds
+calibrated forces. The factors are part of the
 :class:`~ahv.vehicle.Vehicle` (its ``calibration`` field), so its hash, and with it the force-table cache
 key, changes with any of them; a vehicle with the default calibration has no ``[calibration]`` table and
 the hash of before.

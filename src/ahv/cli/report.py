@@ -125,8 +125,8 @@ def reproduce(
     Writes report.html (self-contained), summary.json (paper value, ours, deviation, tolerance and a pass /
     miss mark for every number), figures/*.png and timeseries/*.nc|.csv. Beside the first-principles model
     (the verdict) it runs, clearly labelled and counted apart, the paper-matched plant: Tables 1-2 and Figs.
-    3-4 with the calibration chen2020-matched (--calibration: another, or none). The full run takes about a
-    minute once the force tables are cached (a first build adds about half a minute each, once).
+    3-4 with the calibration chen2020-matched (--calibration: another, or none). The full run takes well under
+    a minute once the force tables are cached (a first build adds about half a minute each, once).
     """
     from ahv.report.reproduce import MATCHED_CALIBRATION
     from ahv.report.reproduce import reproduce as run
