@@ -9,7 +9,14 @@ from typing import Annotated, Any
 
 import typer
 
-from ahv.cli.common import JsonOption, command, emit
+from ahv.cli.common import (
+    CalibrationOption,
+    JsonOption,
+    calibration_reference,
+    command,
+    emit,
+    warn_calibration,
+)
 from ahv.errors import InputError
 from ahv.fileio import ensure_dir
 
@@ -52,6 +59,7 @@ def simulate(
     ] = None,
     json_out: JsonOption = False,
     plot: Annotated[bool, typer.Option("--plot/--no-plot", help="Write the Fig. 3 / 4 style PNG.")] = True,
+    calibration: CalibrationOption = None,
 ) -> None:
     """Run a closed-loop SCENARIO, save the result (also when it stops early) and print its metrics.
 
@@ -67,10 +75,26 @@ def simulate(
             raise InputError(f"--format={fmt!r} must be one of {', '.join(FORMATS)}")
     spec = _load_scenario_arg(scenario)  # validate before importing (and compiling) the kernel
     ensure_dir(out)  # a bad --out fails before the run, not after it
+    if calibration is not None:  # the scenario's calibration field, as a file of it would set it
+        from ahv.sim.scenario import Scenario
 
+        spec = Scenario.model_validate(
+            spec.model_dump() | {"calibration": calibration_reference(calibration)}
+        )
+    if spec.calibration is not None:  # its implausible factors and broken limits, one line each
+        from ahv.calibration import load_calibration
+        from ahv.vehicle import Vehicle
+
+        warn_calibration(Vehicle().with_calibration(load_calibration(spec.calibration)))
+
+    import warnings
+
+    from ahv.dynamics.coupling import PhysicalLimitWarning
     from ahv.sim.simulate import simulate as run_scenario
 
-    result = run_scenario(spec, progress=not json_out and sys.stderr.isatty())
+    with warnings.catch_warnings():  # reported above, one line each
+        warnings.simplefilter("ignore", PhysicalLimitWarning)
+        result = run_scenario(spec, progress=not json_out and sys.stderr.isatty())
     paths = result.save(out, chosen)
     if plot:
         from ahv.sim.plots import plot_fig3, plot_fig4
@@ -78,6 +102,8 @@ def simulate(
         figure = plot_fig4 if spec.uncertain else plot_fig3
         paths["png"] = figure(result, Path(out) / f"{result.name}.png")
     data: dict[str, Any] = {"scenario": spec.name, "status": result.status, "message": result.message}
+    if spec.calibration is not None:
+        data["calibration"] = spec.calibration
     data |= {k: v for k, v in compute_metrics(result).items() if k != "status"}
     data |= {f"{fmt}_file": str(p) for fmt, p in paths.items()}
     data |= {"wall_time_s": result.info.get("wall_time_s"), "steps": result.info.get("steps")}

@@ -186,9 +186,11 @@ def simulate(scenario, *, force_model=None, table=None, controller=None, progres
     scenario : Scenario
         Flight condition, model, commands, controller, perturbation, disturbance, dt, duration, save rate.
     force_model : ForceModel, optional
-        Vehicle and force options (default: the paper vehicle).
+        Vehicle and force options (default: the paper vehicle). A scenario ``calibration`` replaces the
+        vehicle's calibration factors (:mod:`ahv.calibration`).
     table : ForceTable, optional
-        Force table for ``force_source = "table"`` (default: the cached default table of ``force_model``).
+        Force table for ``force_source = "table"`` (default: the cached default table of the calibrated
+        ``force_model``). A table built for another calibration raises :class:`~ahv.errors.ConfigError`.
     controller : optional
         Overrides the scenario's ``[controller]``: a built-in's configuration, a compiled controller, or any
         object with ``reset(trim)`` and ``step(t, y, r) -> (delta_e, phi)`` (:mod:`ahv.control.interface`).
@@ -202,10 +204,18 @@ def simulate(scenario, *, force_model=None, table=None, controller=None, progres
     t_wall = time.perf_counter()
     fm = force_model or ForceModel()
     ctrl = build_controller(scenario, controller)
+    if scenario.calibration is not None:
+        from ahv.calibration import load_calibration
+
+        fm = fm.with_calibration(load_calibration(scenario.calibration))
     if scenario.force_source == "table" and table is None:
         from ahv.table import cached_table
 
         table = cached_table(fm, progress=progress)
+    elif scenario.force_source == "table":
+        from ahv.calibration import check_table_calibration
+
+        check_table_calibration(table, fm.vehicle)
     with _compile_notice(progress):  # the trim and the run compile on a first run
         tab = table if scenario.force_source == "table" else None
         p = scenario.perturbation
