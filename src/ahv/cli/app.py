@@ -13,7 +13,7 @@ from typing import Annotated
 import typer
 
 from ahv import __version__
-from ahv.cli import analysis, campaign, physics, report, sim, table
+from ahv.cli import analysis, campaign, envelope, physics, report, sim, table
 
 app = typer.Typer(
     name="ahv",
@@ -49,5 +49,5 @@ def main() -> None:
         sys.exit(130)
 
 
-for _group in (physics, table, analysis, sim, campaign, report):  # the order of `ahv --help`
+for _group in (physics, table, analysis, envelope, sim, campaign, report):  # the order of `ahv --help`
     _group.register(app)
