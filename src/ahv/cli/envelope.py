@@ -90,6 +90,20 @@ def parse_grid(option: str, text: str) -> list[float]:
     return values
 
 
+def _writable(out: Path) -> None:
+    """Create ``out`` and check that a file can be written in it (before any work)."""
+    import os
+    import tempfile
+
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".ahv-write-test.", dir=out)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise InputError(f"cannot write the output directory {str(out)!r}: {exc.strerror or exc}") from None
+
+
 class _Progress:
     """A rich bar on stderr when it is a terminal (nothing otherwise)."""
 
@@ -173,6 +187,7 @@ def envelope(
         raise InputError(
             f"--altitude-m={altitude_m!r}: altitudes must be in [{Z_MIN_M:g}, {Z_MAX_M:g}] m (US-1976)"
         )
+    _writable(out)
     fm = force_model(vehicle_file, viscous)
     table = None
     if source == "table":
