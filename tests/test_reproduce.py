@@ -104,6 +104,7 @@ def test_quick_run_writes_every_file(quick, summary):
     assert "force_table" not in stdout["tasks"]  # --quick simulates on the direct kernel: no table needed
     assert summary["complete"] and not summary["interrupted"]
     expected = {"report.html", "summary.json", "figures/fig3.png", "figures/fig4.png", "figures/fig2.png"}
+    expected.add("figures/envelope.png")
     expected |= {f"timeseries/{n}.{ext}" for n in SCENARIOS for ext in ("nc", "csv")}
     assert expected <= set(summary["files"])
     for rel in summary["files"]:
@@ -218,7 +219,7 @@ def test_report_in_headless_chromium_dom_has_tables_and_loaded_images(quick, sum
         assert ids <= dom.row_ids, f"{section} rows missing from the DOM"
     assert dom.n_rows > 100
     pngs = [src for src in dom.images if src.startswith("data:image/png;base64,")]
-    assert len(pngs) == 3 == len(dom.images)  # Fig. 3, Fig. 4, Fig. 2: all embedded, nothing external
+    assert len(pngs) == 4 == len(dom.images)  # envelope, Fig. 3, 4, 2: all embedded, nothing external
     for src in pngs:
         data = base64.b64decode(src.split(",", 1)[1], validate=True)
         image = matplotlib.image.imread(io.BytesIO(data), format="png")

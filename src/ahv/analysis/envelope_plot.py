@@ -130,7 +130,7 @@ def plot_envelope(
     height = 3.7 * nrow + 0.6
     fig = Figure(figsize=(4.8 * ncol, height))  # fixed margins: constrained layout doubles the time
     FigureCanvasAgg(fig)
-    fig.subplots_adjust(left=0.07 if ncol > 1 else 0.15, right=0.97, bottom=0.45 / height * 1.6,
+    fig.subplots_adjust(left=0.07 if ncol > 1 else 0.15, right=0.95, bottom=0.45 / height * 1.6,
                         top=1.0 - 0.55 / height, wspace=0.32, hspace=0.38)  # fmt: skip
     axes = np.atleast_1d(fig.subplots(nrow, ncol, squeeze=False)).ravel()
     reasons = np.asarray(ds.reason.values).astype(str)
@@ -154,12 +154,12 @@ def plot_envelope(
             z = np.ma.masked_invalid(_values(ds, name).T)
             mesh = ax.pcolormesh(xe, ye, z, shading="flat", cmap="viridis")
             fig.colorbar(mesh, ax=ax, label=f"[{unit}]" if unit else "", fraction=0.06, pad=0.03)
-        for text, m, h in marks:
+        for n, (text, m, h) in enumerate(marks):
             ax.plot([m], [h / 1000.0], marker="*", ms=11, mfc="white", mec="black", ls="none", zorder=5)
-            if name == "region":
+            if name == "region":  # labels alternately above and below their star
                 box = {"boxstyle": "round", "fc": "white", "alpha": 0.8}
-                ax.annotate(text, (m, h / 1000.0), xytext=(6, 6), textcoords="offset points",
-                            fontsize="x-small", bbox=box)  # fmt: skip
+                ax.annotate(text, (m, h / 1000.0), xytext=(6, 6 if n % 2 == 0 else -16),
+                            textcoords="offset points", fontsize="x-small", bbox=box)  # fmt: skip
         ax.set_title(f"({chr(ord('a') + k)}) {label}", fontsize="medium", loc="left")
         ax.set_xlabel("Mach")
         ax.set_ylabel("altitude [km]")

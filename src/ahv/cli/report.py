@@ -106,7 +106,9 @@ def reproduce(
     ] = False,
     only: Annotated[
         list[str] | None,
-        typer.Option(help="Run only this task (repeatable): table1, table2, fig3, fig4, fig2a-c, fig2."),
+        typer.Option(
+            help="Run only this task (repeatable): table1, table2, envelope, fig3, fig4, fig2a-c, fig2."
+        ),
     ] = None,
     force_source: Annotated[
         str | None,

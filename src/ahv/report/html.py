@@ -150,6 +150,7 @@ def _nav() -> str:
     items = [
         ("table1", "Table 1: trim points"),
         ("table2", "Table 2: modal characteristics"),
+        ("envelope", "Where the design point sits"),
         ("fig3", "Fig. 3: nominal SCFDM"),
         ("fig4", "Fig. 4: perturbations and disturbances"),
         ("fig2", "Fig. 2: alpha-loop laws"),
@@ -248,6 +249,34 @@ def _table2(s: Mapping) -> str:
             )
         out.append(f"<p>All eigenvalues of the {_e(kind)} model (pairs by their Im &gt; 0 member):</p>")
         out.append(_table(("label", "Re [1/s]", "Im [rad/s]", "wn [rad/s]", "zeta", "dominant state"), body))
+    return "".join(out)
+
+
+def _envelope(s: Mapping, out_dir: Path) -> str:
+    env = s.get("envelope")
+    out = ['<h2 id="envelope">Where the design point sits: the flight envelope</h2>']
+    if not env:
+        return "".join(out) + _not_run("The flight envelope")
+    p = ("envelope",)
+    out.append(
+        f"<p>Context, not a paper result: steady level flight of the {_e(env['model'])} model trimmed on the "
+        f"{_e(env['force_source'])} forces over {_e(env['grid'])} "
+        f'(<span data-path="envelope/n_trimmed">{_e(cell_text(env, "n_trimmed"))}</span> of '
+        f'<span data-path="envelope/n_points">{_e(cell_text(env, "n_points"))}</span> points trim), '
+        "coloured by why a point does not trim (<code>ahv envelope</code>, docs/dynamics.md); the stars are "
+        "the paper's Table 1 conditions. Right: the thermal-choking margin Phi_choke - Phi of each trim.</p>"
+    )
+    out.append(_image(out_dir, env.get("png"), "flight envelope"))
+    body = [_tr(None, [_text(k), _cell(env["reasons"], k, (*p, "reasons"))]) for k in env.get("reasons", {})]
+    out.append(_table(("reason", "points"), body))
+    body = []
+    for i, r in enumerate(env.get("points", [])):
+        q = (*p, "points", i)
+        cells = [_text(r["condition"]), _cell(r, "trimmed", q, ""), _cell(r, "reason", q, "")]
+        cells += [_cell(r, k, q) for k in ("phi", "phi_choke", "phi_margin", "ceiling_km")]
+        body.append(_tr(r, [*cells, _cell(r, "above", q, "")]))
+    headers = ("condition", "trims", "reason", "Phi", "Phi_choke", "margin", "highest trim [km]", "above it")
+    out.append(_table(headers, body))
     return "".join(out)
 
 
@@ -391,6 +420,7 @@ def render_report(summary: Mapping[str, Any], out_dir: str | Path) -> str:
         _nav(),
         _table1(s),
         _table2(s),
+        _envelope(s, out_dir),
         _figure(
             s,
             out_dir,

@@ -75,6 +75,7 @@ SUMMARY_SCHEMA = "1"
 TASK_TITLES = {
     "table1": "Table 1: trims (rigid, flexible) at M 8 / 26 km and M 6.5 / 24 km",
     "table2": "Table 2: modes of the rigid, weak and strong models at M 8 / 26 km",
+    "envelope": "Flight envelope: where the design point sits (flexible trims, Mach 5-10 x 20-34 km)",
     "force_table": "7-D force table (load, or build once and cache)",
     "fig3": "Fig. 3: nominal SCFDM run",
     "fig4": "Fig. 4: perturbed and disturbed SCFDM run",
@@ -86,7 +87,10 @@ TASK_TITLES = {
 """Task name -> title, in run order."""
 _NEEDS = {"fig2": ("fig2a", "fig2b", "fig2c")}
 _MODEL_NAMES = {"rigid": "rigid", "weak": "WCFDM (weak)", "strong": "SCFDM (strong)"}
-_FIG_FILES = {"fig3": "figures/fig3.png", "fig4": "figures/fig4.png", "fig2": "figures/fig2.png"}
+_FIG_FILES = {"fig3": "figures/fig3.png", "fig4": "figures/fig4.png", "fig2": "figures/fig2.png",
+              "envelope": "figures/envelope.png"}  # fmt: skip
+ENVELOPE_GRID = {"mach": (5.0, 10.0, 11), "altitude_m": (20_000.0, 34_000.0, 8)}
+"""The report's envelope grid (LO, HI, N): steps Mach 0.5 and 2 km, so both paper points are nodes."""
 
 
 class Reporter(Protocol):
@@ -589,6 +593,58 @@ def _table2_statements(found: dict[str, list]) -> list[dict]:
     return out
 
 
+def _task_envelope(ctx: _Context) -> None:
+    """Where the design point sits: the flexible model's trimmable region over a coarse grid (direct forces,
+    no linearisation: ~1-2 s), the paper's two trim conditions marked, and how far each is from the edge."""
+    import numpy as np
+
+    from ahv.analysis.envelope import envelope
+    from ahv.analysis.envelope_plot import PAPER_POINTS, plot_envelope
+
+    machs, alts = (np.linspace(*ENVELOPE_GRID[k]) for k in ("mach", "altitude_m"))
+    ds = envelope(machs, alts, model="flexible", force_model=ctx.force_model,
+                  dynamics_options=ctx.dynamics_options, linear=False)  # fmt: skip
+    ctx.checkpoint()
+    title = "Where the design point sits: flexible trims, direct forces"
+    png = _save_png(ctx, _FIG_FILES["envelope"],
+                    lambda p: plot_envelope(ds, p, panels=("region", "phi_margin"), title=title))  # fmt: skip
+    reasons = [str(r) for r in ds.reason.values.ravel()]
+    points = []
+    for label, mach, h in PAPER_POINTS:
+        col = ds.sel(mach=mach)
+        p = col.sel(altitude_m=h)
+        trimmed = col.altitude_m.values[col.trimmed.values]
+        above = [(float(a), str(r)) for a, r in zip(col.altitude_m.values, col.reason.values, strict=True)
+                 if a > h and str(r) != "trimmed"]  # fmt: skip
+        first = f"{above[0][1]} at {above[0][0] / 1000:g} km" if above else "trims up to the grid's top"
+        points.append(
+            {
+                "id": f"M{mach:g}_H{h / 1000:g}km",
+                "condition": label,
+                "trimmed": bool(p.trimmed),
+                "reason": str(p.reason.item()),
+                "phi": float(p.phi),
+                "phi_choke": float(p.phi_choke),
+                "phi_margin": float(p.phi_margin),
+                "ceiling_km": float(trimmed.max()) / 1000.0 if trimmed.size else None,
+                "above": first,
+                "formats": {k: "{:.4f}" for k in ("phi", "phi_choke", "phi_margin")} | {"ceiling_km": "{:g}"},
+            }
+        )
+    step_m, step_h = machs[1] - machs[0], (alts[1] - alts[0]) / 1000
+    ctx.summary["envelope"] = {
+        "png": png,
+        "model": "flexible (weak; the strong model shares its trims)",
+        "force_source": "direct",
+        "grid": f"Mach {machs[0]:g}-{machs[-1]:g} by {step_m:g} x altitude {alts[0] / 1000:g}-"
+        f"{alts[-1] / 1000:g} km by {step_h:g} km",
+        "n_points": len(reasons),
+        "n_trimmed": reasons.count("trimmed"),
+        "reasons": {r: reasons.count(r) for r in dict.fromkeys(reasons)},
+        "points": points,
+    }
+
+
 def _task_force_table(ctx: _Context) -> None:
     from ahv.table import cached_table
 
@@ -772,6 +828,7 @@ def _task_fig2(ctx: _Context) -> None:
 _TASK_FUNCS: dict[str, Callable[[_Context], None]] = {
     "table1": _task_table1,
     "table2": _task_table2,
+    "envelope": _task_envelope,
     "force_table": _task_force_table,
     "fig3": _figure_task("fig3"),
     "fig4": _figure_task("fig4"),
@@ -882,6 +939,7 @@ def reproduce(
         "tasks": [],
         "table1": None,
         "table2": None,
+        "envelope": None,
         "scenarios": {},
         "figures": {},
         "modelling_choices": [],
