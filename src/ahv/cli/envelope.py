@@ -155,7 +155,7 @@ def envelope(
     ] = "rigid",
     mach: Annotated[str, typer.Option(help="Mach grid LO:HI:N, or one value.")] = "5:10:11",
     altitude_m: Annotated[
-        str, typer.Option(help="Altitude grid LO:HI:N [m], or one value.")
+        str, typer.Option(help="Altitude grid LO:HI:N in metres, or one value.")
     ] = "20000:35000:7",
     source: Annotated[
         str, typer.Option(help="Force source of the trims: direct or table (Phi_choke is always direct).")
