@@ -305,6 +305,8 @@ def _point(dyn, force_model, act: ActuatorParams, mach: float, altitude_m: float
                     f"level flight needs Phi = {op2.phi:.4g} (at alpha {op2.alpha_deg:.3g} deg), below the "
                     f"thermal-choking limit Phi_choke = {choke2:.4g} there"
                 )
+                if op2.phi > 1.0:  # the heat release grows with Phi past stoichiometric (model notes §3.2)
+                    tail += " (fuel-rich: the model's heat release, proportional to Phi, overstates it there)"
             else:
                 lim = math.nan if op2 is None else float(op2.info["phi_upper_bound"])
                 tail = (
