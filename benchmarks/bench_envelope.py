@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -25,13 +26,19 @@ REPEAT = 5
 GRID = ("--mach", "5:10:8", "--altitude-m", "20000:35000:6")
 
 
-def timed_cli(out: str) -> float:
-    """Seconds of one ``python -m ahv envelope`` subprocess on :data:`GRID` (raises if it fails)."""
+def timed_cli(out: str) -> tuple[float, float]:
+    """(wall, CPU) seconds of one ``python -m ahv envelope`` subprocess on :data:`GRID` (raises if it fails).
+
+    The CPU time (user + system of the child) is about what the wall time is on an idle machine for this
+    single-threaded command; on a shared machine the wall time also holds the waits for a core.
+    """
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    subprocess.run(
-        [sys.executable, "-m", "ahv", "envelope", *GRID, "--out", out], check=True, capture_output=True
-    )
-    return time.perf_counter() - t0
+    cmd = [sys.executable, "-m", "ahv", "envelope", *GRID, "--out", out]
+    subprocess.run(cmd, check=True, capture_output=True)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
 def best_of(fn, repeat: int = 3) -> float:
@@ -49,6 +56,7 @@ def main() -> dict:
     with tempfile.TemporaryDirectory(prefix="ahv-bench-envelope-") as tmp:
         timed_cli(tmp)  # warm-up: numba cache
         runs = [timed_cli(tmp) for _ in range(REPEAT)]
+    walls, cpus = [r[0] for r in runs], [r[1] for r in runs]
     mach, alt = np.linspace(5.0, 10.0, 8), np.linspace(20_000.0, 35_000.0, 6)
     envelope(mach[:1], alt[:1])  # warm-up (compilation / cache load)
     library = best_of(lambda: envelope(mach, alt))
@@ -56,9 +64,10 @@ def main() -> dict:
         lambda: envelope(np.linspace(5, 10, 11), np.linspace(20e3, 34e3, 8), model="flexible", linear=False)
     )
     result = {
-        "envelope_cli_8x6_rigid_median_s": round(statistics.median(runs), 2),
-        "envelope_cli_8x6_rigid_best_s": round(min(runs), 2),
-        "envelope_cli_runs_s": [round(r, 2) for r in runs],
+        "envelope_cli_8x6_rigid_median_s": round(statistics.median(walls), 2),
+        "envelope_cli_8x6_rigid_best_s": round(min(walls), 2),
+        "envelope_cli_runs_s": [round(r, 2) for r in walls],
+        "envelope_cli_cpu_median_s": round(statistics.median(cpus), 2),
         "envelope_library_8x6_rigid_s": round(library, 3),
         "report_map_11x8_flexible_no_linearisation_s": round(report_map, 3),
         "cpu_count": os.cpu_count(),
