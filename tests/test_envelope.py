@@ -68,12 +68,15 @@ def test_json_has_one_point_per_grid_node_with_the_keys(small):
     assert data["n_trimmed"] == sum(p["trimmed"] for p in data["points"])
 
 
-def test_unwritable_output_directory_is_bad_input_before_any_work(tmp_path):
-    blocker = tmp_path / "a-file"
-    blocker.write_text("not a directory\n")
-    r = run("envelope", "--mach", "8", "--altitude-m", "26000", "--out", str(blocker / "out"))
+@pytest.mark.parametrize("where", ["under-a-file", "/proc/ahv-no-such-dir"])
+def test_unwritable_output_directory_is_bad_input_before_any_work(where, tmp_path):
+    if where == "under-a-file":
+        blocker = tmp_path / "a-file"
+        blocker.write_text("not a directory\n")
+        where = str(blocker / "out")
+    r = run("envelope", "--mach", "8", "--altitude-m", "26000", "--out", where)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
-    assert "cannot write the output directory" in r.stderr
+    assert f"cannot use {where}" in r.stderr and "writable directory" in r.stderr
 
 
 def test_design_point_matches_ahv_trim_forces_and_modes(tmp_path):

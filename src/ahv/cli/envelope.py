@@ -90,20 +90,6 @@ def parse_grid(option: str, text: str) -> list[float]:
     return values
 
 
-def _writable(out: Path) -> None:
-    """Create ``out`` and check that a file can be written in it (before any work)."""
-    import os
-    import tempfile
-
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        fd, probe = tempfile.mkstemp(prefix=".ahv-write-test.", dir=out)
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as exc:
-        raise InputError(f"cannot write the output directory {str(out)!r}: {exc.strerror or exc}") from None
-
-
 class _Progress:
     """A rich bar on stderr when it is a terminal (nothing otherwise)."""
 
@@ -174,6 +160,7 @@ def envelope(
     from ahv.analysis.envelope import MODELS, REASONS, envelope_points, save_envelope
     from ahv.analysis.envelope import envelope as run_envelope
     from ahv.atmosphere import Z_MAX_M, Z_MIN_M
+    from ahv.fileio import ensure_dir
 
     if model not in MODELS:
         raise InputError(f"--model={model!r} must be 'rigid' or 'flexible' (or 'weak', 'strong')")
@@ -187,7 +174,7 @@ def envelope(
         raise InputError(
             f"--altitude-m={altitude_m!r}: altitudes must be in [{Z_MIN_M:g}, {Z_MAX_M:g}] m (US-1976)"
         )
-    _writable(out)
+    ensure_dir(out)  # before any work: an unwritable --out is bad input (exit 2)
     fm = force_model(vehicle_file, viscous)
     table = None
     if source == "table":
