@@ -185,6 +185,15 @@ def test_python_api_dataset_units_and_flexible_modes():
     assert p["trimmed"] is True and math.isfinite(p["sp_unstable_root_1_s"])
 
 
+def test_netcdf_file_reads_back_identical(tmp_path):
+    from ahv.analysis.envelope import save_envelope
+
+    ds = ahv.analysis.envelope([8.0, 10.0], [26_000.0, 35_000.0], model="flexible")
+    files = save_envelope(ds, tmp_path)
+    with xr.open_dataset(files["netcdf"], engine="h5netcdf") as back:
+        xr.testing.assert_identical(back.load(), ds)
+
+
 def test_table_source_names_points_outside_its_axes():
     from ahv.forces.model import ForceModel
     from ahv.table import build_table

@@ -517,6 +517,31 @@ def envelope_points(ds) -> list[dict[str, Any]]:
     return out
 
 
+def _write_netcdf(ds, path: str) -> None:
+    """``ds`` as netCDF4 through h5netcdf, encoded as xarray does it (``xarray.open_dataset`` reads back an
+    identical Dataset, tested): booleans as int8 with ``dtype = "bool"``, strings variable-length.
+
+    Choice: not ``ds.to_netcdf`` because that imports dask.distributed to look for a scheduler (~0.4 s, a
+    tenth of the 5 s budget of ``ahv envelope``; benchmarks/bench_envelope.py).
+    """
+    import h5netcdf
+    import h5py
+
+    with h5netcdf.File(path, "w") as f:
+        f.dimensions = dict(ds.sizes)
+        for name, var in {**dict(ds.coords), **dict(ds.data_vars)}.items():
+            data, attrs = var.values, dict(var.attrs)
+            if data.dtype == bool:
+                data, attrs["dtype"] = data.astype(np.int8), "bool"
+            if data.dtype.kind == "U":
+                v = f.create_variable(name, var.dims, dtype=h5py.string_dtype())
+                v[...] = data.astype(object)
+            else:
+                v = f.create_variable(name, var.dims, data=data)
+            v.attrs.update(attrs)
+        f.attrs.update(ds.attrs)
+
+
 def save_envelope(ds, out_dir, stem: str = "envelope") -> dict[str, Any]:
     """Write ``ds`` as ``STEM.nc`` (netCDF4 via h5netcdf) and ``STEM.csv`` into ``out_dir`` (atomically).
 
@@ -545,7 +570,7 @@ def save_envelope(ds, out_dir, stem: str = "envelope") -> dict[str, Any]:
     from ahv.fileio import atomic_write
 
     out = Path(out_dir)
-    nc = atomic_write(out / f"{stem}.nc", lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf"))
+    nc = atomic_write(out / f"{stem}.nc", lambda tmp: _write_netcdf(ds, tmp))
     points = envelope_points(ds)
     keys = list(points[0]) if points else ["mach", "altitude_m"]
     buf = io.StringIO()
