@@ -194,6 +194,23 @@ def test_netcdf_file_reads_back_identical(tmp_path):
         xr.testing.assert_identical(back.load(), ds)
 
 
+def test_an_interrupt_keeps_the_points_done():
+    from ahv.analysis.envelope import EnvelopeInterrupted
+
+    def ctrl_c_after_three(done, total):
+        if done == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(EnvelopeInterrupted) as info:
+        ahv.analysis.envelope([8.0, 9.0], [24_000.0, 26_000.0, 35_000.0], linear=False,
+                              progress=ctrl_c_after_three)  # fmt: skip
+    exc = info.value
+    assert isinstance(exc, KeyboardInterrupt) and (exc.done, exc.total) == (3, 6)
+    reasons = [str(r) for r in exc.dataset.reason.values.ravel()]
+    assert reasons == ["trimmed", "trimmed", "throttle_limit", "not_run", "not_run", "not_run"]
+    assert exc.dataset.attrs["complete"] == 0 and not exc.dataset.trimmed.values[1].any()
+
+
 def test_table_source_names_points_outside_its_axes():
     from ahv.forces.model import ForceModel
     from ahv.table import build_table

@@ -68,6 +68,7 @@ __all__ = [
     "REASONS",
     "RELAXED_PHI_MAX",
     "TRIM_TOL",
+    "EnvelopeInterrupted",
     "envelope",
     "envelope_points",
     "save_envelope",
@@ -100,6 +101,7 @@ REASONS: dict[str, str] = {
     "outside_table": "outside the force table's axes",
     "no_equilibrium": "no level-flight equilibrium found and no bound pressed",
     "error": "another error (see the text)",
+    "not_run": "not computed: the run was interrupted (EnvelopeInterrupted carries the partial Dataset)",
 }
 """Machine-readable reason codes (the ``reason`` variable) and what they mean."""
 
@@ -150,6 +152,14 @@ _FLEX_VARIABLES = (
     "flex_aft_zeta",
 )
 _STRINGS = ("reason", "reason_text")
+
+
+class EnvelopeInterrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`envelope`; ``dataset`` holds the points done so far (the rest ``not_run``)."""
+
+    def __init__(self, dataset, done: int, total: int) -> None:
+        super().__init__(f"envelope interrupted after {done} of {total} points")
+        self.dataset, self.done, self.total = dataset, done, total
 
 
 def _grid(values: Any, name: str, lo: float, hi: float, lo_open: bool = False) -> np.ndarray:
@@ -411,6 +421,8 @@ def envelope(
     InputError
         An empty or non-finite grid, Mach <= 1, an altitude outside the atmosphere, an unknown model or
         source. A point that does not trim is a result, never an exception.
+    EnvelopeInterrupted
+        On Ctrl-C (a ``KeyboardInterrupt``): its ``dataset`` has the points done, the rest ``not_run``.
 
     Examples
     --------
@@ -420,8 +432,6 @@ def envelope(
     >>> round(float(ds.phi.sel(mach=8.0, altitude_m=26_000.0)), 4)
     0.2663
     """
-    import xarray as xr
-
     from ahv.forces.model import ForceModel
 
     if model not in MODELS:
@@ -440,15 +450,27 @@ def envelope(
                    dtype=object if k in _STRINGS else (bool if k == "trimmed" else float))
         for k in _VARIABLES
     }  # fmt: skip
+    values["reason"][:] = "not_run"
     total, done = machs.size * alts.size, 0
-    for i, m in enumerate(machs):
-        for j, h in enumerate(alts):
-            point = _point(dyn, force_model, act, float(m), float(h), source, linear)
-            for k, val in point.items():
-                values[k][i, j] = val
-            done += 1
-            if progress is not None:
-                progress(done, total)
+    try:
+        for i, m in enumerate(machs):
+            for j, h in enumerate(alts):
+                point = _point(dyn, force_model, act, float(m), float(h), source, linear)
+                for k, val in point.items():
+                    values[k][i, j] = val
+                done += 1
+                if progress is not None:
+                    progress(done, total)
+    except KeyboardInterrupt:
+        ds = _dataset(values, machs, alts, model, kind, source, linear, act, force_model, complete=False)
+        raise EnvelopeInterrupted(ds, done, total) from None
+    return _dataset(values, machs, alts, model, kind, source, linear, act, force_model, complete=True)
+
+
+def _dataset(values, machs, alts, model, kind, source, linear, act, force_model, complete: bool):
+    """The Dataset of :func:`envelope` from the per-point arrays."""
+    import xarray as xr
+
     names = [k for k in _VARIABLES if kind != "rigid" or k not in _FLEX_VARIABLES]
     dims = ("mach", "altitude_m")
     data_vars = {}
@@ -469,6 +491,7 @@ def envelope(
         "source": source,
         "phi_choke_source": "direct",
         "linearised": int(bool(linear)),
+        "complete": int(complete),
         "trim_tol": TRIM_TOL,
         "choke_margin": CHOKE_MARGIN,
         "phi_max": act.phi_max,

@@ -39,6 +39,7 @@ REASON_COLOURS = {
     "outside_table": "#dddddd",
     "no_equilibrium": "#555555",
     "error": "#000000",
+    "not_run": "#ffffff",
 }
 """Colour of each reason code in the ``region`` panel."""
 

@@ -36,6 +36,7 @@ _SYMBOLS = {
     "outside_table": "-",
     "no_equilibrium": "?",
     "error": "!",
+    "not_run": " ",
 }
 
 
@@ -119,6 +120,7 @@ class _Progress:
     def stop(self) -> None:
         if self.bar is not None:
             self.bar.stop()
+            self.bar = None
 
 
 def _text_map(ds) -> list[str]:
@@ -157,7 +159,7 @@ def envelope(
     Per point: trimmed or the reason (throttle_limit, thermal_choking, ...), alpha, delta_e, Phi, Phi_choke
     and the margin, the unstable short-period root (and the beam modes for the flexible model).
     """
-    from ahv.analysis.envelope import MODELS, REASONS, envelope_points, save_envelope
+    from ahv.analysis.envelope import MODELS, REASONS, EnvelopeInterrupted, envelope_points, save_envelope
     from ahv.analysis.envelope import envelope as run_envelope
     from ahv.atmosphere import Z_MAX_M, Z_MIN_M
     from ahv.fileio import ensure_dir
@@ -184,6 +186,15 @@ def envelope(
     bar = _Progress(len(machs) * len(alts))
     try:
         ds = run_envelope(machs, alts, model=model, source=source, force_model=fm, table=table, progress=bar)
+    except EnvelopeInterrupted as exc:  # keep what was done: the rest of the points are 'not_run'
+        bar.stop()
+        saved = save_envelope(exc.dataset, out)
+        typer.echo(
+            f"ahv: envelope: interrupted after {exc.done} of {exc.total} points; they are in "
+            f"{saved['netcdf']} and {saved['csv']} (the others marked not_run)",
+            err=True,
+        )
+        raise typer.Exit(130) from None
     finally:
         bar.stop()
     files = {k: str(v) for k, v in save_envelope(ds, out).items()}
