@@ -107,8 +107,8 @@ def reproduce(
     only: Annotated[
         list[str] | None,
         typer.Option(
-            help="Run only this task (repeatable): table1, table2, fig3, fig4, fig2a-c, fig2, and the "
-            "paper-matched plant's matched_table1, matched_table2, matched_fig3, matched_fig4."
+            help="Run only this task (repeatable): table1, table2, envelope, fig3, fig4, fig2a-c, fig2, and "
+            "the paper-matched plant's matched_table1, matched_table2, matched_fig3, matched_fig4."
         ),
     ] = None,
     force_source: Annotated[
