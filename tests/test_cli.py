@@ -68,3 +68,10 @@ def test_atmosphere_errors_are_one_line_without_traceback(args, needle):
     assert lines[0].startswith("ahv: error: ")
     assert needle in lines[0]
     assert "Traceback" not in r.stderr
+
+
+def test_help_shows_units_in_brackets():
+    # rich markup would read "[m]" as a style tag and drop it ("Geometric altitude .")
+    r = run("trim", "--help")
+    assert r.returncode == 0
+    assert "Geometric altitude [m]." in r.stdout

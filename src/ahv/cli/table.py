@@ -45,7 +45,9 @@ def table_info(
 
 def register(app: typer.Typer) -> None:
     """Add the ``table`` command group to ``app``."""
-    table_app = typer.Typer(help="Build and inspect the 7-D force table.", no_args_is_help=True)
+    table_app = typer.Typer(
+        help="Build and inspect the 7-D force table.", no_args_is_help=True, rich_markup_mode=None
+    )
     command(table_app, table_build, "build")
     command(table_app, table_info, "info")
     app.add_typer(table_app, name="table")
