@@ -13,7 +13,7 @@ from typing import Annotated
 import typer
 
 from ahv import __version__
-from ahv.cli import analysis, campaign, physics, report, sim, table
+from ahv.cli import analysis, calibrate, campaign, envelope, physics, report, sim, table
 
 app = typer.Typer(
     name="ahv",
@@ -21,6 +21,7 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # help texts carry units in brackets, "[m]", which rich markup would swallow
 )
 
 
@@ -49,5 +50,5 @@ def main() -> None:
         sys.exit(130)
 
 
-for _group in (physics, table, analysis, sim, campaign, report):  # the order of `ahv --help`
+for _group in (physics, table, analysis, envelope, calibrate, sim, campaign, report):  # `ahv --help` order
     _group.register(app)
