@@ -94,6 +94,7 @@ TASK_TITLES = {
     "matched_force_table": "Paper-matched plant: its 7-D force table (load, or build once and cache)",
     "matched_fig3": "Paper-matched plant: Fig. 3, nominal SCFDM run",
     "matched_fig4": "Paper-matched plant: Fig. 4, perturbed and disturbed SCFDM run",
+    "beyond": "Beyond the paper: ptsmc_plus and the paper's controller on fig3-plus",
 }
 """Task name -> title, in run order."""
 MATCHED_TASKS = tuple(n for n in TASK_TITLES if n.startswith("matched_"))
@@ -110,9 +111,15 @@ _FIG_FILES = {
     "envelope": "figures/envelope.png",
     "matched_fig3": "figures/matched_fig3.png",
     "matched_fig4": "figures/matched_fig4.png",
+    "beyond": "figures/beyond_fig3_plus.png",
 }
 ENVELOPE_GRID = {"mach": (5.0, 10.0, 11), "altitude_m": (20_000.0, 34_000.0, 8)}
 """The report's envelope grid (LO, HI, N): steps Mach 0.5 and 2 km, so both paper points are nodes."""
+BEYOND_METRICS = (
+    "V_settling_time_1ms_s", "V_overshoot_percent", "phi_saturation_time_s", "phi_cmd_excess_max",
+    "phi_cmd_excess_time_s", "h_error_max_m", "eta_f_oscillatory_energy", "eta_a_oscillatory_energy",
+)  # fmt: skip
+"""Metrics of the "Beyond the paper" comparison (not judged against the paper: it is not the paper's)."""
 
 
 class Reporter(Protocol):
@@ -900,6 +907,39 @@ def _task_fig2(ctx: _Context) -> None:
     ctx.summary["figures"]["fig2"] = {"png": png, "scenarios": list(runs), "checks": fig2_checks(runs)}
 
 
+def _task_beyond(ctx: _Context) -> None:
+    """The paper's controller and ``ptsmc_plus`` on fig3-plus (the velocity step with the altitude held):
+    a small, separate comparison, not a verdict on the paper (docs/controller.md, "Beyond the paper")."""
+    from ahv.control.ptsmc import PTSMCConfig
+    from ahv.sim.metrics import METRIC_UNITS, compute_metrics
+    from ahv.sim.plots import plot_comparison
+    from ahv.sim.simulate import simulate
+
+    s = ctx.scenario("fig3-plus")
+    table = ctx.table if s.force_source == "table" else None
+    runs = {}
+    for label, ctrl in (("paper's controller (ptsmc)", PTSMCConfig()), ("ptsmc_plus", None)):
+        runs[label] = simulate(s, force_model=ctx.force_model, table=table, controller=ctrl)
+        ctx.checkpoint()
+    png = _save_png(
+        ctx,
+        _FIG_FILES["beyond"],
+        lambda p: plot_comparison(
+            runs, p, panels=("V", "phi", "h", "eta_f"), title="fig3-plus: ptsmc vs ptsmc_plus"
+        ),
+    )
+    metrics = {label: compute_metrics(r) for label, r in runs.items()}
+    ctx.summary["beyond"] = {
+        "scenario": s.name,
+        "png": png,
+        "statuses": {label: r.status for label, r in runs.items()},
+        "rows": [
+            {"metric": k, "unit": METRIC_UNITS[k], **{label: float(m[k]) for label, m in metrics.items()}}
+            for k in BEYOND_METRICS
+        ],
+    }
+
+
 _TASK_FUNCS: dict[str, Callable[[_Context], None]] = {
     "table1": _task_table1,
     "table2": _task_table2,
@@ -916,6 +956,7 @@ _TASK_FUNCS: dict[str, Callable[[_Context], None]] = {
     "matched_force_table": _task_matched_force_table,
     "matched_fig3": _figure_task("fig3", matched=True),
     "matched_fig4": _figure_task("fig4", matched=True),
+    "beyond": _task_beyond,
 }
 
 

@@ -26,6 +26,10 @@ Built-in scenarios (``src/ahv/data/scenarios/*.toml``, listed by :func:`list_sce
     Paper Fig. 2: the ``fig3`` commands with the parameter-adaptive alpha law (a) and the
     uncertainty-estimation alpha law with a large (b, lambda = 5) and a small (c, lambda = 0.05) learning
     gain. The paper gives no lambda values; these show the behaviours it describes (overshoot; slow tail).
+``fig3-plus`` / ``fig4-plus`` / ``climb-accelerate``
+    Beyond the paper, flown by ``ptsmc_plus`` (:mod:`ahv.control.ptsmc_plus`) with the altitude held:
+    fig3's and fig4's dV = +50 m/s (fig4-plus 150 s), and dV = +100 m/s with dh = +500 m from the
+    M 8 / 26 km trim (150 s).
 
 Examples
 --------
@@ -58,6 +62,7 @@ from pydantic import (
 
 from ahv.control.lqr import LQRConfig
 from ahv.control.ptsmc import LOOPS, PTSMCConfig
+from ahv.control.ptsmc_plus import PTSMCPlusConfig, check_scenario
 from ahv.control.smc import GAIN_FIELDS, GAIN_RANGES
 from ahv.control.user import PythonControllerConfig
 from ahv.errors import ConfigError
@@ -269,9 +274,11 @@ class Commands(_Model):
 
 
 # --- controller ---------------------------------------------------------------------------------------------
-ControllerSpec = Annotated[PTSMCConfig | LQRConfig | PythonControllerConfig, Field(discriminator="type")]
+ControllerSpec = Annotated[
+    PTSMCConfig | PTSMCPlusConfig | LQRConfig | PythonControllerConfig, Field(discriminator="type")
+]
 """A scenario's ``[controller]`` table: its ``type`` (default ``"ptsmc"``, the paper's) selects the model."""
-CONTROLLER_TYPES = ("ptsmc", "lqr", "python")
+CONTROLLER_TYPES = ("ptsmc", "ptsmc_plus", "lqr", "python")
 
 
 # --- perturbation and disturbance ---------------------------------------------------------------------------
@@ -364,10 +371,12 @@ class Scenario(_Model):
         Fixed RK4 step [s], in (0, 0.01].
     save_rate_hz : float
         Saved-sample rate [Hz]; ``1 / (dt_s * save_rate_hz)`` must be an integer (the decimation).
-    controller : PTSMCConfig | LQRConfig | PythonControllerConfig
+    controller : PTSMCConfig | PTSMCPlusConfig | LQRConfig | PythonControllerConfig
         The ``[controller]`` table; its ``type`` selects the controller: ``"ptsmc"`` (the paper's, the
         default, :class:`ahv.control.ptsmc.PTSMCConfig`), ``"lqr"`` (the baseline,
-        :class:`ahv.control.lqr.LQRConfig`) or ``"python"`` (a user's class,
+        :class:`ahv.control.lqr.LQRConfig`), ``"ptsmc_plus"`` (the paper's loops with a saturation-aware
+        velocity reference and an altitude hold, beyond the paper,
+        :class:`ahv.control.ptsmc_plus.PTSMCPlusConfig`) or ``"python"`` (a user's class,
         :class:`ahv.control.user.PythonControllerConfig`).
     commands, perturbation, disturbance, plant, initial_offset
         See :class:`Commands`, :class:`Perturbation`, :class:`Disturbance`, :class:`Plant`,
@@ -427,6 +436,8 @@ class Scenario(_Model):
             )
         if self.duration_s < self.dt_s:
             raise ValueError(f"duration_s={self.duration_s:g} must be >= dt_s={self.dt_s:g}")
+        if self.controller.type == "ptsmc_plus":
+            check_scenario(self)
         return self
 
     @property
@@ -504,7 +515,7 @@ def list_scenarios() -> dict[str, str]:
     Examples
     --------
     >>> sorted(list_scenarios())
-    ['fig2a', 'fig2b', 'fig2c', 'fig3', 'fig4']
+    ['climb-accelerate', 'fig2a', 'fig2b', 'fig2c', 'fig3', 'fig3-plus', 'fig4', 'fig4-plus']
     """
     return {name: load_scenario(name).description for name in sorted(_builtin_files())}
 
