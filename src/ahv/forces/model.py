@@ -46,7 +46,7 @@ from ahv.forces.panels import (
     turn_from_nu_kernel,
     turn_kernel,
 )
-from ahv.forces.scramjet import scramjet_kernel
+from ahv.forces.scramjet import choking_phi_kernel, combustor_entry_kernel, scramjet_kernel
 from ahv.forces.structure import beam_modes
 from ahv.gasdynamics import oblique_shock_static_kernel, prandtl_meyer_kernel
 from ahv.vehicle import Vehicle
@@ -220,6 +220,30 @@ def _upper_surface(mach, nu_inf, p_inf, t_inf, alpha, dtf, dta, p, acc):
 
 
 @kernel
+def _region1(mach, p_inf, t_inf, alpha, dtf, p):
+    """Region 1 (behind the bow shock, parallel to the deflected ramp), the state that feeds the inlet.
+
+    Returns ``(theta_bow, beta, mach1, p1, t1, status)``: flow turning [rad], shock (or Mach-line) angle
+    [rad] and the region-1 Mach number, pressure [Pa] and temperature [K] (§2.3).
+    """
+    gam = p[P.GAMMA]
+    nan = np.nan
+    phi_lf = -p[P.TAU1L] - dtf  # ramp angle (nose origin, z up)
+    theta_bow = alpha - phi_lf
+    if theta_bow > 0.0:
+        tan_beta, pr1, _, tr1, mach1, st = oblique_shock_static_kernel(mach, theta_bow, gam)
+        beta = math.atan(tan_beta)
+        p1 = p_inf * pr1
+        t1 = t_inf * tr1
+    else:  # the ramp expands the flow (alpha < -tau1l): region 1 behind a fan led by the Mach line
+        beta = math.asin(1.0 / mach) if mach >= 1.0 else nan
+        mach1, p1, t1, st = turn_kernel(mach, p_inf, t_inf, theta_bow, gam)
+    if st != OK:
+        return theta_bow, nan, nan, nan, nan, st
+    return theta_bow, beta, mach1, p1, t1, OK
+
+
+@kernel
 def _lower_forebody(mach, p_inf, t_inf, alpha, dtf, p, acc):
     """Section 3b: lower forebody (ramp); bow shock -> region 1, flow parallel to the deflected ramp.
 
@@ -231,15 +255,7 @@ def _lower_forebody(mach, p_inf, t_inf, alpha, dtf, p, acc):
     tau1l = p[P.TAU1L]
     l_f = p[P.L_F]
     phi_lf = -tau1l - dtf
-    theta_bow = alpha - phi_lf
-    if theta_bow > 0.0:
-        tan_beta, pr1, _, tr1, mach1, st = oblique_shock_static_kernel(mach, theta_bow, gam)
-        beta = math.atan(tan_beta)
-        p1 = p_inf * pr1
-        t1 = t_inf * tr1
-    else:  # the ramp expands the flow (alpha < -tau1l): region 1 behind a fan led by the Mach line
-        beta = math.asin(1.0 / mach) if mach >= 1.0 else nan
-        mach1, p1, t1, st = turn_kernel(mach, p_inf, t_inf, theta_bow, gam)
+    theta_bow, beta, mach1, p1, t1, st = _region1(mach, p_inf, t_inf, alpha, dtf, p)
     if st != OK:
         return acc, theta_bow, nan, nan, nan, nan, st
     len_lf = l_f / math.cos(tau1l)
@@ -410,6 +426,53 @@ def _engine(mach1, p1, t1, v1, mdot, p_inf, phi, dtf, p, acc):
     my += engine_moment
     n_f += engine_fz * p[P.PHI_F_INLET]
     return (fx, fz, my, n_f, n_a, shear), thrust, engine_fz, engine_moment, stations, OK
+
+
+@kernel
+def choking_limit_kernel(h, v, alpha, eta_f, p):
+    """The thermal-choking limit Phi_choke of the combustor at a flight state (compiled; never raises).
+
+    The limit is the Phi at which the Rayleigh combustor's exit reaches Mach 1 (:func:`choking_phi_kernel`,
+    model notes §3.2). It depends on the combustor-entry state only: the free stream (h, M = V / a(h)),
+    the bow shock of the ramp (alpha and the fore-beam rotation d_tau_f = eta_f * tip slope) and the
+    diffuser; not on eta_a, delta_e or Phi. It is the ``PHI_CHOKE`` diagnostic of :func:`forces_kernel`
+    at the same state (the same compiled steps: :func:`_region1`, ``combustor_entry_kernel``).
+
+    Parameters
+    ----------
+    h : float
+        Geometric altitude [m].
+    v : float
+        Airspeed [m/s].
+    alpha : float
+        Angle of attack [rad].
+    eta_f : float
+        Fore-beam generalised coordinate [kg^0.5 m^0.5].
+    p : ndarray
+        Parameter vector from :func:`pack_parameters`.
+
+    Returns
+    -------
+    phi_choke : float
+        Choking equivalence ratio [-] (``inf`` if no heat release can choke the flow); NaN unless OK.
+    status : int
+        ``OK``; ``NONFINITE`` / ``BELOW_RANGE`` for bad inputs (V <= 0); the failing relation's status
+        (altitude range, ``DETACHED`` bow shock, ...).
+    """
+    nan = np.nan
+    st = _input_status(h, v, alpha, eta_f, 0.0, 0.0, 0.0)
+    if st != OK:
+        return nan, st
+    t_inf, p_inf, _, a_inf, _, st = us1976_kernel(h)
+    if st != OK:
+        return nan, st
+    _, _, mach1, p1, t1, st = _region1(v / a_inf, p_inf, t_inf, alpha, p[P.SLOPE_F] * eta_f, p)
+    if st != OK:
+        return nan, st
+    t0, _, _, _, r2, st = combustor_entry_kernel(mach1, p1, t1, p[P.AREA_D], p[P.GAMMA])
+    if st != OK:
+        return nan, st
+    return choking_phi_kernel(r2, t0, p[P.F_ST], p[P.H_F], p[P.ETA_C], p[P.CP]), OK
 
 
 @kernel
@@ -1012,3 +1075,43 @@ class ForceModel:
             {name: float(diag[member]) for name, member in D.__members__.items()} if diagnostics else None
         )
         return Forces(*out, diagnostics=detail)
+
+    def phi_choke(self, altitude_m: float, velocity_m_s: float, alpha: float, eta_f: float = 0.0) -> float:
+        """The combustor's thermal-choking limit Phi_choke at a flight state (:func:`choking_limit_kernel`).
+
+        Parameters
+        ----------
+        altitude_m : float
+            Geometric altitude [m].
+        velocity_m_s : float
+            Airspeed [m/s].
+        alpha : float
+            Angle of attack [rad].
+        eta_f : float
+            Fore-beam generalised coordinate [kg^0.5 m^0.5] (it rotates the ramp and so the bow shock).
+
+        Returns
+        -------
+        float
+            Phi_choke [-]: the model chokes (:class:`~ahv.errors.ThermalChokingError`) for Phi above it.
+
+        Raises
+        ------
+        ahv.errors.EnvelopeError
+            Altitude out of range, V <= 0, detached bow shock.
+        ahv.errors.NonFiniteInputError
+            NaN or infinite input.
+        """
+        args = tuple(float(a) for a in (altitude_m, velocity_m_s, alpha, eta_f))
+        phi_choke, status = choking_limit_kernel(*args, self.params)
+        if status != OK:
+            names = ("altitude_m", "velocity_m_s", "alpha", "eta_f")
+            state = ", ".join(f"{n}={a:.6g}" for n, a in zip(names, args, strict=True))
+            messages = {
+                DETACHED: f"the bow-shock turning alpha + tau1l + d_tau_f exceeds theta_max(Mach) at {state}",
+                BELOW_RANGE: f"input below the model's range at {state} (V > 0, Mach >= 1, altitude >= "
+                f"-5000 m)",
+                ABOVE_RANGE: f"input above the model's range at {state} (altitude <= 86000 m)",
+            }
+            raise_for_status(status, "phi_choke", dict(zip(names, args, strict=True)), messages)
+        return float(phi_choke)

@@ -7,6 +7,8 @@ momentum but its enthalpy term f c_p T02 (~24 K) is neglected (model notes §3.2
 Thermal choking: the supersonic Rayleigh branch exists only while T0/T0* at station 3 stays <= 1. Beyond
 that the engine would unstart; the kernel returns ``CHOKED`` (never slips to the subsonic branch) and
 :func:`choking_phi_kernel` gives the equivalence-ratio limit for callers such as trim and the actuator model.
+The limit depends on the combustor-entry state only (:func:`combustor_entry_kernel`: inlet Mach number and
+temperature, hence flight condition, alpha and the forebody deflection), not on Phi itself.
 """
 
 from __future__ import annotations
@@ -101,6 +103,41 @@ def isentropic_area_change_kernel(mach_in, p_in, t0, area_ratio, gamma):
 
 
 @kernel
+def combustor_entry_kernel(mach1, p1, t1, diffuser_ratio, gamma):
+    """Station 2 (combustor entry) from the inlet state: the diffuser and the Rayleigh reference ratio.
+
+    The combustor entry is all that the thermal-choking limit depends on (:func:`choking_phi_kernel`), so
+    :func:`scramjet_kernel` and the force model's choking-limit kernel share this step.
+
+    Parameters
+    ----------
+    mach1, p1, t1 : float
+        Inlet (station 1) Mach number [-], static pressure [Pa] and temperature [K].
+    diffuser_ratio : float
+        Area ratio A2/A1 (paper A_d) [-].
+    gamma : float
+        Ratio of specific heats [-].
+
+    Returns
+    -------
+    t0, mach2, p2, t2, rayleigh_ratio2 : float
+        Total temperature (conserved to station 2) [K], station-2 Mach number [-], pressure [Pa],
+        temperature [K] and T0/T0*(M2) [-] (model notes §3.1, §3.2).
+    status : int
+        ``OK`` or the failing relation's status.
+    """
+    nan = np.nan
+    t0 = t1 * (1.0 + 0.5 * (gamma - 1.0) * mach1 * mach1)
+    mach2, p2, t2, st = isentropic_area_change_kernel(mach1, p1, t0, diffuser_ratio, gamma)
+    if st != OK:
+        return t0, nan, nan, nan, nan, st
+    r2, st = rayleigh_total_temperature_ratio_kernel(mach2, gamma)
+    if st != OK:
+        return t0, mach2, p2, t2, nan, st
+    return t0, mach2, p2, t2, r2, OK
+
+
+@kernel
 def scramjet_kernel(
     mach1, p1, t1, phi, diffuser_ratio, nozzle_ratio, f_st, heating_value, eta_c, cp, gamma, r_gas
 ):
@@ -135,16 +172,12 @@ def scramjet_kernel(
     nan = np.nan
     gm1 = gamma - 1.0
     fail = (nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan)
-    t0 = t1 * (1.0 + 0.5 * gm1 * mach1 * mach1)  # total temperature, conserved to station 2
-    mach2, p2, t2, st = isentropic_area_change_kernel(mach1, p1, t0, diffuser_ratio, gamma)
+    t0, mach2, p2, t2, r2, st = combustor_entry_kernel(mach1, p1, t1, diffuser_ratio, gamma)
     if st != OK:
         return (*fail, st)
     # Combustor (Rayleigh).
     f, dt0 = heat_release_kernel(phi, f_st, heating_value, eta_c, cp)
     t03 = t0 + dt0
-    r2, st = rayleigh_total_temperature_ratio_kernel(mach2, gamma)
-    if st != OK:
-        return (*fail, st)
     phi_choke = choking_phi_kernel(r2, t0, f_st, heating_value, eta_c, cp)
     r3 = r2 * t03 / t0
     if r3 > 1.0:
