@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import warnings
 from pathlib import Path
@@ -105,12 +106,18 @@ def cached_table(
 
 
 def _save_fast(table: ForceTable, fast: Path) -> None:
-    """Raw copy of a cached table's data and status beside its netCDF file (memory-mapped on load).
+    """Raw copy of a cached table's data, status and choking limit beside its netCDF file (memory-mapped on
+    load).
 
-    The netCDF file stays the exchange format; reading and decompressing its ~200 MB takes ~2 s, which
+    The netCDF file stays the exchange format; reading and decompressing its ~300 MB takes ~3 s, which
     would dominate the start of every simulation, while the raw copy maps in milliseconds.
     """
-    for target, array in ((fast, table.data), (fast.with_suffix(".status.npy"), table.status)):
+    arrays = (
+        (fast, table.data),
+        (fast.with_suffix(".status.npy"), table.status),
+        (fast.with_suffix(".choke.npy"), table.choke),
+    )
+    for target, array in arrays:
         tmp = target.with_name(f"{target.name}.{os.getpid()}.tmp")  # per process: workers may race here
         with open(tmp, "wb") as fh:
             np.save(fh, array)
@@ -124,12 +131,17 @@ def _save_fast(table: ForceTable, fast: Path) -> None:
 def _load_fast(fast: Path, source: Path, grid: TableGrid, key: str) -> ForceTable | None:
     """The table from its raw copy, or None when the copy is older than its netCDF file or mismatched."""
     meta, status_file = fast.with_suffix(".json"), fast.with_suffix(".status.npy")
-    if not (meta.exists() and status_file.exists()) or fast.stat().st_mtime < source.stat().st_mtime:
+    choke_file = fast.with_suffix(".choke.npy")
+    if not (meta.exists() and status_file.exists() and choke_file.exists()):
+        return None
+    if fast.stat().st_mtime < source.stat().st_mtime:
         return None
     attrs = json.loads(meta.read_text())
     data = np.load(fast, mmap_mode="r")
     status = np.load(status_file)
+    choke = np.load(choke_file)
     shapes_ok = data.shape == (grid.n_nodes, N_OUT) and status.shape == (grid.n_nodes,)
+    shapes_ok = shapes_ok and choke.shape == (math.prod(grid.n[:4]),)
     if attrs.get("cache_key") != key or not shapes_ok:
         return None
-    return ForceTable(grid, data, status, attrs, path=source)
+    return ForceTable(grid, data, status, attrs, path=source, choke=choke)

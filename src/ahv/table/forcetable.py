@@ -17,6 +17,7 @@ from ahv.errors import (
     BELOW_RANGE,
     CHOKED,
     DETACHED,
+    NO_SOLUTION,
     NONFINITE,
     OK,
     STATUS_NAMES,
@@ -39,11 +40,16 @@ from ahv.table.grid import (
     TableGrid,
     policy_flag,
 )
-from ahv.table.kernels import locate, rigid_slice_data, table_lookup_kernel
+from ahv.table.kernels import choke_lookup_kernel, locate, rigid_slice_data, table_lookup_kernel
 from ahv.units import DEG
 
-SCHEMA_VERSION = "1"
-"""Version of the file schema described in the module docstring."""
+SCHEMA_VERSION = "2"
+"""Version of the file schema described in the module docstring (a table without Phi_choke is written as
+version "1", the schema before the choking limit)."""
+SCHEMA_VERSION_NO_CHOKE = "1"
+"""The earlier schema: the same file without the ``phi_choke`` variable (still read)."""
+CHOKE_AXES = AXIS_NAMES[:4]
+"""Dimensions of the ``phi_choke`` variable: the axes the thermal-choking limit depends on."""
 DEFAULT_SOURCE = "ahv first-principles model"
 """``source`` attribute of tables built by :func:`build_table`."""
 _ENCODING = {"zlib": True, "complevel": 1, "shuffle": True}
@@ -51,7 +57,8 @@ _ENCODING = {"zlib": True, "complevel": 1, "shuffle": True}
 
 
 class ForceTable:
-    """A 7-D force table: uniform axes, node data ``(n_nodes, 6)`` C-contiguous float64, node status, attrs.
+    """A 7-D force table: uniform axes, node data ``(n_nodes, 6)`` C-contiguous float32 or float64, node
+    status, the thermal-choking limit, attrs.
 
     Build one with :func:`build_table` or :func:`cached_table`, read one with :func:`load_table`.
 
@@ -61,13 +68,25 @@ class ForceTable:
         The axes.
     data : ndarray, shape (grid.n_nodes, 6)
         Node values in :data:`OUTPUT_VARIABLES` order, flat index in C order of :data:`AXIS_NAMES`
-        (converted to C-contiguous float64).
+        (converted to C-contiguous float64 unless float32: the built tables store float32, whose rounding,
+        <= 6e-8 of each value, is four orders below the interpolation error; the kernels compute in
+        float64 either way).
     status : ndarray of int8, shape (grid.n_nodes,), optional
         Kernel status per node; default: ``OK`` where the row is finite, ``CHOKED`` elsewhere.
     attrs : mapping, optional
-        Provenance attributes (strings); ``schema_version`` is set to :data:`SCHEMA_VERSION`.
+        Provenance attributes (strings); ``schema_version`` is set to :data:`SCHEMA_VERSION`, or to
+        ``"1"`` for a table without ``choke``.
     path : path, optional
         The file the table was read from or last saved to.
+    choke : ndarray, shape (n_alt * n_mach * n_alpha * n_eta_f,), optional
+        The thermal-choking limit Phi_choke at the (altitude, Mach, alpha, eta_f) nodes, C order
+        (converted to C-contiguous float64); NaN = no limit there (the model fails for another reason),
+        +inf = never chokes. Omitted: a schema-1 table, whose choking is read from its NaN nodes.
+
+    Attributes
+    ----------
+    choke : ndarray
+        As the parameter, or empty (length 0).
     """
 
     def __init__(
@@ -77,10 +96,12 @@ class ForceTable:
         status: np.ndarray | None = None,
         attrs: Mapping[str, Any] | None = None,
         path: str | os.PathLike[str] | None = None,
+        choke: np.ndarray | None = None,
     ) -> None:
         if not isinstance(grid, TableGrid):
             raise ConfigError(f"ForceTable grid must be a TableGrid, got {type(grid).__name__}")
-        data = np.ascontiguousarray(data, dtype=np.float64)
+        data = np.asarray(data)
+        data = np.ascontiguousarray(data, dtype=np.float32 if data.dtype == np.float32 else np.float64)
         if data.shape != (grid.n_nodes, N_OUT):
             raise ConfigError(f"ForceTable data has shape {data.shape}, expected ({grid.n_nodes}, {N_OUT})")
         if np.isinf(data).any():
@@ -90,16 +111,25 @@ class ForceTable:
         status = np.ascontiguousarray(status, dtype=np.int8)
         if status.shape != (grid.n_nodes,):
             raise ConfigError(f"ForceTable status has shape {status.shape}, expected ({grid.n_nodes},)")
+        n_choke = math.prod(grid.n[:4])
+        choke = np.empty(0) if choke is None else np.ascontiguousarray(choke, dtype=np.float64)
+        if choke.shape not in ((n_choke,), (0,)):
+            raise ConfigError(f"ForceTable choke has shape {choke.shape}, expected ({n_choke},) or (0,)")
+        if (choke < 0.0).any():  # NaN compares False: allowed (no limit at that node)
+            raise ConfigError(
+                f"ForceTable choke has negative values (min {np.nanmin(choke):.6g}); Phi_choke must be >= 0 "
+                f"(+inf: never chokes, NaN: no limit at that node)"
+            )
         self.grid = grid
         self.data = data
         self.status = status
         self.attrs: dict[str, str] = {k: str(v) for k, v in (attrs or {}).items()}
-        self.attrs["schema_version"] = SCHEMA_VERSION
+        self.attrs["schema_version"] = SCHEMA_VERSION if choke.size else SCHEMA_VERSION_NO_CHOKE
         self.path = Path(path) if path is not None else None
         self.start = np.array(grid.start, dtype=np.float64)
         self.step = np.array(grid.step, dtype=np.float64)
         self.n = np.array(grid.n, dtype=np.int64)
-        self.choke = np.empty(0)  # Phi_choke at the (h, M, alpha, eta_f) nodes; empty: from the NaN nodes
+        self.choke = choke  # Phi_choke at the (h, M, alpha, eta_f) nodes; empty: from the NaN nodes
         for arr in (self.data, self.status, self.start, self.step, self.n, self.choke):
             arr.setflags(write=False)
 
@@ -115,8 +145,10 @@ class ForceTable:
         """The table interpolated at eta_f = eta_a = 0, as a table whose eta axes are the nodes {0, 1}.
 
         Both eta layers hold the same (eta = 0) values, so a lookup at eta = 0 gives exactly this table's
-        multilinear value there while visiting 32 corners instead of 128: the rigid design model of the
-        controller (paper Section 4) evaluates four such lookups per sample. Cached on the table.
+        value there while visiting 32 corners instead of 128: the rigid design model of the controller
+        (paper Section 4) evaluates four such lookups per sample. The choking limit is sliced the same way
+        (Phi_choke at eta_f = 0 in both eta_f layers), and the slice's status marks the nodes at or above it
+        ``CHOKED``. Cached on the table.
         """
         cached = getattr(self, "_rigid_slice", None)
         if cached is not None:
@@ -126,7 +158,23 @@ class ForceTable:
             start[k], stop[k], n[k] = 0.0, 1.0, 2
         grid = TableGrid(tuple(start), tuple(stop), tuple(n))
         data = rigid_slice_data(self.start, self.step, self.n, self.data, np.array(grid.n, dtype=np.int64))
-        sliced = ForceTable(grid, data, attrs=self.attrs | {"derived": "eta_f = eta_a = 0 slice"})
+        choke = None
+        status = np.where(np.isnan(data).any(axis=1), CHOKED, OK).astype(np.int8)
+        if self.choke.size:
+            i3, t3, st = locate(0.0, self.start[3], self.step[3], self.n[3], 0)
+            c = self.choke.reshape(self.grid.n[:4])
+            at0 = c[..., i3] if t3 == 0.0 else (1.0 - t3) * c[..., i3] + t3 * c[..., i3 + 1]
+            if st != OK:  # eta_f = 0 outside the table: no limit (the data are NaN too)
+                at0 = np.full_like(at0, np.nan)
+            choke = np.repeat(at0[..., None], 2, axis=3).reshape(-1)
+            phi = grid.nodes("phi")
+            nodes = status.reshape(grid.shape)
+            nodes[(nodes == OK) & (phi >= np.repeat(at0[..., None], 2, axis=3)[..., None, None, None])] = (
+                CHOKED
+            )
+        sliced = ForceTable(
+            grid, data, status, attrs=self.attrs | {"derived": "eta_f = eta_a = 0 slice"}, choke=choke
+        )
         self._rigid_slice = sliced
         return sliced
 
@@ -173,8 +221,9 @@ class ForceTable:
         ahv.errors.EnvelopeError
             A coordinate outside its axis (policy "error"); the message names the axis, value and range.
         ahv.errors.ThermalChokingError
-            The cell has a NaN corner from thermal choking (:class:`~ahv.errors.DetachedShockError` or
-            :class:`~ahv.errors.EnvelopeError` for NaN corners of another stored status).
+            phi at or above the interpolated limit :meth:`phi_choke`; without a stored limit (schema 1),
+            the cell has a NaN corner from thermal choking. :class:`~ahv.errors.DetachedShockError` or
+            :class:`~ahv.errors.EnvelopeError` for NaN corners of another stored status.
         ahv.errors.NonFiniteInputError
             NaN or infinite input.
         """
@@ -186,20 +235,96 @@ class ForceTable:
             self._raise(status, args, flag)
         return Forces(*out)
 
+    def phi_choke(
+        self, altitude_m: float, velocity_m_s: float, alpha: float, eta_f: float = 0.0, policy: str = "error"
+    ) -> float:
+        """The thermal-choking limit Phi_choke interpolated at a flight state (:func:`choke_lookup_kernel`).
+
+        Parameters
+        ----------
+        altitude_m : float
+            Geometric altitude [m].
+        velocity_m_s : float
+            Airspeed [m/s] (converted to Mach with the US-1976 speed of sound at ``altitude_m``).
+        alpha : float
+            Angle of attack [rad].
+        eta_f : float
+            Fore-beam generalised coordinate [kg^0.5 m^0.5].
+        policy : {"error", "clip"}
+            Outside an axis: raise (default) or clamp to the axis edge.
+
+        Returns
+        -------
+        float
+            Phi_choke [-]; :meth:`lookup` reports choking for phi at or above it.
+
+        Raises
+        ------
+        ahv.errors.ConfigError
+            The table stores no limit (a schema-1 file).
+        ahv.errors.EnvelopeError
+            A coordinate outside its axis, or a cell corner without a limit (the model fails there for
+            another reason, e.g. a detached bow shock); the message names it.
+        ahv.errors.NonFiniteInputError
+            NaN or infinite input.
+        """
+        if not self.choke.size:
+            where = f" {str(self.path)!r}" if self.path else ""
+            raise ConfigError(
+                f"ForceTable.phi_choke: the table{where} stores no thermal-choking limit (schema_version "
+                f"{SCHEMA_VERSION_NO_CHOKE!r}, no 'phi_choke' variable); rebuild it or add phi_choke "
+                f"(schema {SCHEMA_VERSION!r})"
+            )
+        flag = policy_flag(policy)
+        args = tuple(float(x) for x in (altitude_m, velocity_m_s, alpha, eta_f))
+        pc, status = choke_lookup_kernel(*args, self.start, self.step, self.n, self.choke, flag)
+        if status == OK:
+            return float(pc)
+        state = (*args, self.grid.start[4], self.grid.start[5] * DEG, self.grid.start[6])
+        if status == NO_SOLUTION:
+            coords = self._coordinates(state)
+            cell = [locate(coords[k], self.start[k], self.step[k], self.n[k], flag) for k in range(4)]
+            bad = []
+            for c in range(16):
+                bits = [(c >> (3 - k)) & 1 for k in range(4)]
+                w = math.prod(cell[k][1] if b else 1.0 - cell[k][1] for k, b in enumerate(bits))
+                idx = tuple(int(cell[k][0]) + b for k, b in enumerate(bits))
+                node = int(np.ravel_multi_index(idx, self.grid.n[:4]))
+                if w != 0.0 and np.isnan(self.choke[node]):
+                    code = int(self.status[node * math.prod(self.grid.n[4:])])  # its first node (phi = 0 ...)
+                    bad.append("no value" if code == OK else STATUS_NAMES.get(code, f"status {code}"))
+            names = ("altitude_m", "velocity_m_s", "alpha", "eta_f")
+            where = ", ".join(f"{k}={x:.6g}" for k, x in zip(names, args, strict=True))
+            counts = ", ".join(f"{b} at {bad.count(b)}" for b in sorted(set(bad)))
+            raise EnvelopeError(
+                f"ForceTable.phi_choke: the table cell containing {where} has corner nodes without a "
+                f"choking limit ({counts} of its 16 corners)"
+            )
+        self._raise(status, state, flag, "ForceTable.phi_choke", n_axes=4)
+        raise AssertionError("unreachable")  # pragma: no cover
+
     def _coordinates(self, state: tuple[float, ...]) -> tuple[float, ...]:
         h, v, alpha, eta_f, eta_a, delta_e, phi = state
         a = speed_of_sound_kernel(h)
         return h, v / a, alpha / DEG, eta_f, eta_a, delta_e / DEG, phi
 
-    def _raise(self, status: int, state: tuple[float, ...], flag: int) -> None:
-        names = ("altitude_m", "velocity_m_s", "alpha", "eta_f", "eta_a", "delta_e", "phi")
-        where = ", ".join(f"{k}={x:.6g}" for k, x in zip(names, state, strict=True))
+    def _raise(
+        self,
+        status: int,
+        state: tuple[float, ...],
+        flag: int,
+        function: str = "ForceTable.lookup",
+        n_axes: int = 7,
+    ) -> None:
+        """Raise the named error of a failed lookup of ``state`` (the first ``n_axes`` axes were asked)."""
+        names = ("altitude_m", "velocity_m_s", "alpha", "eta_f", "eta_a", "delta_e", "phi")[:n_axes]
+        where = ", ".join(f"{k}={x:.6g}" for k, x in zip(names, state[:n_axes], strict=True))
         if status == NONFINITE:
-            raise_for_status(status, "ForceTable.lookup", dict(zip(names, state, strict=True)), {})
+            raise_for_status(status, function, dict(zip(names, state, strict=False)), {})
         h = state[0]
         coords = self._coordinates(state)
         if status in (BELOW_RANGE, ABOVE_RANGE):
-            for k, axis in enumerate(AXIS_NAMES):
+            for k, axis in enumerate(AXIS_NAMES[:n_axes]):
                 if k > 0 and not math.isfinite(coords[1]):
                     break
                 _, _, st = locate(coords[k], self.start[k], self.step[k], self.n[k], flag)
@@ -213,14 +338,22 @@ class ForceTable:
                     elif axis in ("alpha_deg", "delta_e_deg"):
                         extra = f" ({'alpha' if k == 2 else 'delta_e'}={state[k]:.6g} rad)"
                     raise EnvelopeError(
-                        f"ForceTable.lookup: {axis}={coords[k]:.6g}{extra} is {side} the table axis "
+                        f"{function}: {axis}={coords[k]:.6g}{extra} is {side} the table axis "
                         f"{axis!r} range [{lo:.6g}, {hi:.6g}]{unit} at {where}; the table "
                         f"does not extrapolate (policy='clip' clamps to the edge)"
                     )
             raise EnvelopeError(
-                f"ForceTable.lookup: altitude_m={h:.6g} is outside the US-1976 range "
+                f"{function}: altitude_m={h:.6g} is outside the US-1976 range "
                 f"[{Z_MIN_M:g}, {Z_MAX_M:g}] m needed to convert velocity to Mach ({where})"
             )
+        if status == CHOKED and self.choke.size:
+            limit, st = choke_lookup_kernel(*state[:4], self.start, self.step, self.n, self.choke, flag)
+            if st == OK and state[6] >= limit:
+                raise ThermalChokingError(
+                    f"{function}: phi={state[6]:.6g} is at or above the thermal-choking limit "
+                    f"phi_choke={limit:.6g} of the combustor, interpolated from the table at {where} (valid "
+                    f"range 0 <= phi < phi_choke)"
+                )
         if status == CHOKED:
             bad = self._nan_corner_status(coords, flag)
             codes = sorted(set(bad))
@@ -231,13 +364,19 @@ class ForceTable:
                 cls = ThermalChokingError
             elif DETACHED in codes:
                 cls = DetachedShockError
+            if self.choke.size:
+                reason = "the model is not valid at those nodes"
+            else:
+                reason = (
+                    "the model is not valid at those nodes (e.g. phi beyond the thermal-choking limit), and "
+                    "this table stores no choking limit (schema 1), so its envelope ends up to one node "
+                    f"short of the model's (phi axis step {self.grid.step[6]:.6g})"
+                )
             raise cls(
-                f"ForceTable.lookup: the table cell containing {where} has corner nodes without data "
-                f"({detail} of its 128 corners); the model is not valid at those nodes (e.g. phi beyond "
-                f"the thermal-choking limit), so the table's envelope ends up to one node short of the "
-                f"model's (phi axis step {self.grid.step[6]:.6g})"
+                f"{function}: the table cell containing {where} has corner nodes without data "
+                f"({detail} of its 128 corners); {reason}"
             )
-        raise_for_status(status, "ForceTable.lookup", {}, {})
+        raise_for_status(status, function, {}, {})
 
     def _nan_corner_status(self, coords: tuple[float, ...], flag: int) -> list[int]:
         """Stored status of the NaN corners (non-zero weight) of the cell containing ``coords``."""
@@ -273,6 +412,12 @@ class ForceTable:
             self.status.reshape(shape),
             attrs={"long_name": "force-model kernel status (ahv.errors codes; 0 = ok)"},
         )
+        if self.choke.size:
+            data_vars["phi_choke"] = xr.Variable(
+                CHOKE_AXES,
+                self.choke.reshape(shape[:4]),
+                attrs={"units": "1", "long_name": "thermal-choking limit of the fuel equivalence ratio"},
+            )
         return xr.Dataset(data_vars, coords=coords, attrs=dict(self.attrs))
 
     def save(self, path: str | os.PathLike[str]) -> Path:
@@ -325,6 +470,11 @@ class ForceTable:
                 STATUS_NAMES.get(int(c), str(int(c))): int(m) for c, m in zip(codes, counts, strict=True)
             },
             "data_bytes": int(self.data.nbytes),
+            "phi_choke": (
+                {"stored": True, "min": float(np.nanmin(self.choke)), "max": float(np.nanmax(self.choke))}
+                if self.choke.size and not np.isnan(self.choke).all()
+                else {"stored": bool(self.choke.size)}
+            ),
             "provenance": dict(self.attrs),
         }
         if self.path is not None:

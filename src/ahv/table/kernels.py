@@ -1,5 +1,6 @@
-"""Compiled lookup kernels of the force table: locate, multilinear corner sums, the corner cache, the design
-lookup and the eta = 0 slice (the lookup policy of :mod:`ahv.table`).
+"""Compiled lookup kernels of the force table: locate, the corner sums (multilinear, with pressure-scaled
+altitude weights), the thermal-choking limit, the corner cache, the design lookup and the eta = 0 slice (the
+lookup policy of :mod:`ahv.table`).
 """
 
 from __future__ import annotations
@@ -14,11 +15,55 @@ from ahv.errors import (
     ABOVE_RANGE,
     BELOW_RANGE,
     CHOKED,
+    NO_SOLUTION,
     NONFINITE,
     OK,
 )
 from ahv.table.grid import EDGE_TOL, N_CORNERS, N_OUT, POLICY_CLIP, POLICY_ERROR
 from ahv.units import DEG
+
+ALTITUDE_SCALE_M = 6500.0
+"""Pressure scale height H0 [m] of the altitude weights (:func:`altitude_weights`).
+
+Choice: H0 = R T / g0 at T = 222 K, the US-1976 temperature near 26 km (the paper's design altitude); the
+local scale height R T(h) / g0 runs from 6.34 km (15-20 km) to 7.33 km (40 km), and the residual curvature
+(1/H - 1/H0)^2 it leaves is < 3 % of the pressure's own (1/H)^2 over 15-40 km.
+"""
+
+
+@kernel(inline=True)
+def altitude_weights(t, step):
+    """Weights of the lower and upper altitude node at fraction t of a cell of height ``step`` [m].
+
+    The forces of a node scale with the free-stream pressure p(h) (every panel load and the engine's
+    momentum flux are p times a function of Mach and the angles), which falls by e^(-step/H0) per cell.
+    So the table interpolates F / p multilinearly and multiplies by p(h), with p ~ exp(-h / H0):
+    w_lo = (1 - t) exp(-t step / H0), w_hi = t exp((1 - t) step / H0) (H0 = :data:`ALTITUDE_SCALE_M`).
+    On a node (t = 0) the weights are exactly (1, 0). Measured near the M 8 / 26 km trim with a 5 km
+    altitude step: 0.05-0.09 % RMS error from the altitude axis, against 0.10-0.23 % for plain linear
+    weights with the former 1.25 km step (docs/force-table.md).
+    """
+    if t == 0.0:
+        return 1.0, 0.0
+    c = step / ALTITUDE_SCALE_M
+    return (1.0 - t) * math.exp(-t * c), t * math.exp((1.0 - t) * c)
+
+
+@kernel(inline=True)
+def mach_weights(t, mach_lo, step):
+    """Weights of the lower and upper Mach node at fraction t of the cell [mach_lo, mach_lo + step].
+
+    At fixed pressure the loads scale like the dynamic pressure times a pressure coefficient, q Cp, with
+    q ~ p M^2 and, from supersonic small-disturbance theory, Cp ~ 2 theta / sqrt(M^2 - 1) ~ 1 / M
+    (Ackeret): F ~ p M. So the table interpolates F / M linearly in M and multiplies by M (measured with
+    a step of 1: the drag, moment and modal forces' error from the Mach axis 3-10 times smaller than with
+    linear weights; docs/force-table.md):
+    w_lo = (1 - t) M / M_lo, w_hi = t M / M_hi, with M / M_lo = 1 + t step / M_lo and
+    M / M_hi = 1 - (1 - t) step / M_hi, so that on a node the weights are exactly (1, 0).
+    """
+    if t == 0.0:
+        return 1.0, 0.0
+    return (1.0 - t) * (1.0 + t * step / mach_lo), t * (1.0 - (1.0 - t) * step / (mach_lo + step))
 
 
 @kernel(inline=True)
@@ -101,28 +146,111 @@ def locate(x, start, step, n, policy):
 
 
 @kernel(inline=True)
-def locate_state(h, v, alpha, eta_f, eta_a, start, step, n, policy):
-    """Cells and fractions of the first five axes at (h, V, alpha, eta_f, eta_a), and a status.
+def locate_flight(h, v, alpha, eta_f, start, step, n, policy):
+    """Cells and fractions of the first four axes (those of the choking limit) at (h, V, alpha, eta_f).
 
     The Mach coordinate uses the US-1976 speed of sound at ``h``; alpha is converted to degrees.
     """
     i0, t0, st = locate(h, start[0], step[0], n[0], policy)
     if st != OK:
-        return 0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, st
+        return 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, st
     a = speed_of_sound_kernel(h)
     if not a > 0.0:  # altitude outside US-1976 (only reachable with a user table and policy clip)
-        return 0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, ABOVE_RANGE if h > 0.0 else BELOW_RANGE
+        return 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, ABOVE_RANGE if h > 0.0 else BELOW_RANGE
     i1, t1, st = locate(v / a, start[1], step[1], n[1], policy)
     if st != OK:
-        return 0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, st
+        return 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, st
     i2, t2, st = locate(alpha / DEG, start[2], step[2], n[2], policy)
     if st != OK:
-        return 0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, st
+        return 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, st
     i3, t3, st = locate(eta_f, start[3], step[3], n[3], policy)
+    return i0, i1, i2, i3, t0, t1, t2, t3, st
+
+
+@kernel(inline=True)
+def locate_state(h, v, alpha, eta_f, eta_a, start, step, n, policy):
+    """Cells and fractions of the first five axes at (h, V, alpha, eta_f, eta_a), and a status."""
+    i0, i1, i2, i3, t0, t1, t2, t3, st = locate_flight(h, v, alpha, eta_f, start, step, n, policy)
     if st != OK:
         return 0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, st
     i4, t4, st = locate(eta_a, start[4], step[4], n[4], policy)
     return i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, st
+
+
+@kernel(contract=True)
+def _choke_sum(i0, i1, i2, i3, t0, t1, t2, t3, n, choke):
+    """Multilinear Phi_choke over the 16 (h, M, alpha, eta_f) corners of a cell.
+
+    Plain linear weights on every axis, altitude included (the limit is a ratio of temperatures, not a
+    pressure-scaled load). Nested (1 - t) a + t b, branch-free (the 16 loads issue at once); a NaN result
+    (a NaN or infinite corner, possibly of zero weight) is settled by :func:`_choke_sum_careful`.
+    """
+    c3 = n[3]
+    c2 = n[2] * c3
+    c1 = n[1] * c2
+    o = i0 * c1 + i1 * c2 + i2 * c3 + i3
+    u0, u1, u2, u3 = 1.0 - t0, 1.0 - t1, 1.0 - t2, 1.0 - t3
+    r = u0 * (
+        u1 * (u2 * (u3 * choke[o] + t3 * choke[o + 1]) + t2 * (u3 * choke[o + c3] + t3 * choke[o + c3 + 1]))
+        + t1 * (u2 * (u3 * choke[o + c2] + t3 * choke[o + c2 + 1])
+                + t2 * (u3 * choke[o + c2 + c3] + t3 * choke[o + c2 + c3 + 1]))
+    ) + t0 * (
+        u1 * (u2 * (u3 * choke[o + c1] + t3 * choke[o + c1 + 1])
+              + t2 * (u3 * choke[o + c1 + c3] + t3 * choke[o + c1 + c3 + 1]))
+        + t1 * (u2 * (u3 * choke[o + c1 + c2] + t3 * choke[o + c1 + c2 + 1])
+                + t2 * (u3 * choke[o + c1 + c2 + c3] + t3 * choke[o + c1 + c2 + c3 + 1]))
+    )  # fmt: skip
+    if math.isnan(r):
+        return _choke_sum_careful(o, c1, c2, c3, t0, t1, t2, t3, choke)
+    return r
+
+
+@kernel
+def _choke_sum_careful(o, c1, c2, c3, t0, t1, t2, t3, choke):
+    """:func:`_choke_sum` skipping zero weights: NaN only for a NaN corner of non-zero weight."""
+    acc = 0.0
+    for c in range(16):
+        w = (t0 if c & 8 else 1.0 - t0) * (t1 if c & 4 else 1.0 - t1)
+        w *= (t2 if c & 2 else 1.0 - t2) * (t3 if c & 1 else 1.0 - t3)
+        if w == 0.0:
+            continue
+        acc += w * choke[o + (c1 if c & 8 else 0) + (c2 if c & 4 else 0) + (c3 if c & 2 else 0) + (c & 1)]
+    return acc
+
+
+@kernel
+def choke_lookup_kernel(h, v, alpha, eta_f, start, step, n, choke, policy=POLICY_ERROR):
+    """Thermal-choking limit Phi_choke at a flight state from the table (compiled; never raises).
+
+    Parameters
+    ----------
+    h, v, alpha, eta_f : float
+        Altitude [m], airspeed [m/s], angle of attack [rad], fore-beam coordinate [kg^0.5 m^0.5].
+    start, step, n, choke, policy
+        As :func:`table_lookup_kernel`.
+
+    Returns
+    -------
+    phi_choke : float
+        The multilinear interpolant of the node limits over the (altitude, Mach, alpha, eta_f) cell [-];
+        NaN unless ``status == OK``.
+    status : int
+        ``OK``; ``NONFINITE``; ``BELOW_RANGE`` / ``ABOVE_RANGE`` (a coordinate off its axis);
+        ``NO_SOLUTION`` when the table stores no limit (``choke`` empty, schema 1) or a corner of non-zero
+        weight has none (NaN: the model fails there for another reason, e.g. a detached bow shock).
+    """
+    nan = np.nan
+    if not (math.isfinite(h) and math.isfinite(v) and math.isfinite(alpha) and math.isfinite(eta_f)):
+        return nan, NONFINITE
+    i0, i1, i2, i3, t0, t1, t2, t3, st = locate_flight(h, v, alpha, eta_f, start, step, n, policy)
+    if st != OK:
+        return nan, st
+    if choke.size == 0:
+        return nan, NO_SOLUTION
+    pc = _choke_sum(i0, i1, i2, i3, t0, t1, t2, t3, n, choke)
+    if math.isnan(pc):
+        return nan, NO_SOLUTION
+    return pc, OK
 
 
 # The lookup kernels from here on allocate nothing, like every per-step kernel of a simulation; the
@@ -149,7 +277,7 @@ def table_lookup_kernel(
         First node and spacing of each axis of :data:`AXIS_NAMES` [axis units].
     n : ndarray of int64, shape (7,)
         Nodes per axis.
-    data : ndarray of float64, shape (prod(n), 6), C-contiguous
+    data : ndarray of float32 or float64, shape (prod(n), 6), C-contiguous
         Node values, flat index in C order of the axes.
     choke : ndarray of float64, shape (n[0] n[1] n[2] n[3],) or (0,)
         The thermal-choking limit Phi_choke at the (altitude, Mach, alpha, eta_f) nodes, C order; empty for a
@@ -166,14 +294,18 @@ def table_lookup_kernel(
         As :func:`~ahv.forces.model.forces_kernel`; NaN unless ``status == OK``.
     status : int
         ``OK``; ``NONFINITE``; ``BELOW_RANGE`` / ``ABOVE_RANGE`` (a coordinate off its axis, policy
-        error; or an altitude outside US-1976 under either policy); ``CHOKED`` (a corner with non-zero
-        weight is NaN).
+        error; or an altitude outside US-1976 under either policy); ``CHOKED``: phi at or above the
+        interpolated limit :func:`choke_lookup_kernel` (with a ``choke`` array), or a corner with non-zero
+        weight is NaN (a node without data: without a ``choke`` array the choked nodes, else nodes where the
+        model fails for another reason, whose stored status the Python wrapper reports).
 
     Notes
     -----
     O(1) per axis: s = (x - start) / step, i = min(floor(s), n - 2), t = s - i (s snaps to a node
-    within 1e-9); then :func:`_corner_sum` over the 128 corners of the cell (~0.25 us per call), or with a
-    cache :func:`_cached_corner_sum`. Corners of zero weight do not count. No allocation.
+    within 1e-9); then :func:`_corner_sum` over the 128 corners of the cell (~0.3 us per call), or with a
+    cache :func:`_cached_corner_sum`. The weights are multilinear in the fractions, except the altitude's,
+    which scale with the free-stream pressure (:func:`altitude_weights`). Corners of zero weight do not
+    count. No allocation.
     """
     nan = np.nan
     if not (
@@ -192,9 +324,13 @@ def table_lookup_kernel(
     i6, t6, st = locate(phi, start[6], step[6], n[6], policy)
     if st != OK:
         return nan, nan, nan, nan, nan, nan, st
+    if choke.size > 0 and phi >= _choke_sum(i0, i1, i2, i3, t0, t1, t2, t3, n, choke):
+        return nan, nan, nan, nan, nan, nan, CHOKED  # (a NaN limit compares False: the corners decide)
+    u0, w0 = altitude_weights(t0, step[0])
+    u1, w1 = mach_weights(t1, start[1] + i1 * step[1], step[1])
     if cache is None:
-        return _corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data)
-    return _cached_corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data, cache)
+        return _corner_sum(i0, i1, i2, i3, i4, i5, i6, u0, w0, u1, w1, t2, t3, t4, t5, t6, n, data)
+    return _cached_corner_sum(i0, i1, i2, i3, i4, i5, i6, u0, w0, u1, w1, t2, t3, t4, t5, t6, n, data, cache)
 
 
 CORNER_CACHE_SIZE = 1 + (N_OUT + 1) * N_CORNERS
@@ -207,7 +343,7 @@ def new_corner_cache() -> np.ndarray:
 
 
 @kernel(contract=True, reassoc=True)
-def _cached_corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data, cache):
+def _cached_corner_sum(i0, i1, i2, i3, i4, i5, i6, u0, w0, u1, w1, t2, t3, t4, t5, t6, n, data, cache):
     """:func:`_corner_sum` through a cache of the cell's corners (same value to rounding).
 
     When the cell differs from the cached one, its 128 corners are gathered output-major into ``cache``;
@@ -228,8 +364,9 @@ def _cached_corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n
     w = 1 + N_OUT * nc
     cache[w] = 1.0
     m = 1
-    for t in (t6, t5, t4, t3, t2, t1, t0):  # doubling: weights of the last k axes, lowest bits first
-        u = 1.0 - t
+    pairs = ((1.0 - t6, t6), (1.0 - t5, t5), (1.0 - t4, t4), (1.0 - t3, t3), (1.0 - t2, t2), (u1, w1),
+             (u0, w0))  # fmt: skip
+    for u, t in pairs:  # doubling: weights of the last k axes, lowest bits first
         for c in range(m):
             cache[w + m + c] = cache[w + c] * t
             cache[w + c] = cache[w + c] * u
@@ -244,7 +381,7 @@ def _cached_corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n
         r4 += wc * cache[1 + 4 * nc + c]
         r5 += wc * cache[1 + 5 * nc + c]
     if math.isnan(r0 + r1 + r2 + r3 + r4 + r5):
-        return _corner_sum_careful(node, k0, k1, k2, k3, k4, k5, t0, t1, t2, t3, t4, t5, t6, data)
+        return _corner_sum_careful(node, k0, k1, k2, k3, k4, k5, u0, w0, u1, w1, t2, t3, t4, t5, t6, data)
     return r0, r1, r2, r3, r4, r5, OK
 
 
@@ -270,7 +407,8 @@ def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, choke,
     Returns
     -------
     int
-        ``OK`` or the status of the first failing lookup (``out`` then incomplete).
+        ``OK`` or the status of the first failing lookup (``out`` then incomplete); with a ``choke`` array,
+        ``CHOKED`` when phi is at or above the limit at (h, M, alpha, eta_f = 0), as row 0 would report.
     """
     if not (
         math.isfinite(h) and math.isfinite(v) and math.isfinite(alpha) and math.isfinite(delta_e)
@@ -292,17 +430,21 @@ def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, choke,
     ph0_i, ph0_t, st = locate(0.0, start[6], step[6], n[6], policy)
     if st != OK:
         return st
+    if choke.size > 0 and phi >= _choke_sum(i0, i1, i2, i3, t0, t1, t2, t3, n, choke):
+        return CHOKED
+    u0, w0 = altitude_weights(t0, step[0])
+    u1, w1 = mach_weights(t1, start[1] + i1 * step[1], step[1])
     for k in range(4):
         for j in range(4):
             out[k, j] = 0.0
-    _design_corner_sum(i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, de_i, de_t, de0_i, de0_t, ph_i, ph_t, ph0_i,
-                       ph0_t, n, data, out)  # fmt: skip
+    _design_corner_sum(i0, i1, i2, i3, i4, u0, w0, u1, w1, t2, t3, t4, de_i, de_t, de0_i, de0_t, ph_i, ph_t,
+                       ph0_i, ph0_t, n, data, out)  # fmt: skip
     for k in range(4):
         if math.isnan(out[k, 0] + out[k, 1] + out[k, 2] + out[k, 3]):  # settle NaN corners as the lookup does
             i5, t5 = (de_i, de_t) if k == 0 or k == 2 else (de0_i, de0_t)
             i6, t6 = (ph_i, ph_t) if k < 2 else (ph0_i, ph0_t)
             lift, drag, moment, thrust, _, _, st = _corner_sum(
-                i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data
+                i0, i1, i2, i3, i4, i5, i6, u0, w0, u1, w1, t2, t3, t4, t5, t6, n, data
             )
             if st != OK:
                 return st
@@ -311,8 +453,8 @@ def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, choke,
 
 
 @kernel(contract=True)
-def _design_corner_sum(i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, de_i, de_t, de0_i, de0_t, ph_i, ph_t, ph0_i,
-                       ph0_t, n, data, out):  # fmt: skip
+def _design_corner_sum(i0, i1, i2, i3, i4, u0, w0, u1, w1, t2, t3, t4, de_i, de_t, de0_i, de0_t, ph_i, ph_t,
+                       ph0_i, ph0_t, n, data, out):  # fmt: skip
     """Add the multilinear (L, D, M, T) of the four :func:`design_lookup_kernel` rows into ``out``.
 
     One pass over the blocks of the first five axes (32, enumerated by the bits of b; zero weights skipped,
@@ -328,7 +470,7 @@ def _design_corner_sum(i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, de_i, de_t, de0_i
     base = np.uint64(i0) * s0 + np.uint64(i1) * s1 + np.uint64(i2) * s2 + np.uint64(i3) * s3
     base += np.uint64(i4) * s4
     for b in range(32):
-        w = (t0 if b & 16 else 1.0 - t0) * (t1 if b & 8 else 1.0 - t1) * (t2 if b & 4 else 1.0 - t2)
+        w = (w0 if b & 16 else u0) * (w1 if b & 8 else u1) * (t2 if b & 4 else 1.0 - t2)
         w *= (t3 if b & 2 else 1.0 - t3) * (t4 if b & 1 else 1.0 - t4)
         if w == 0.0:
             continue
@@ -351,10 +493,12 @@ def _design_corner_sum(i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, de_i, de_t, de0_i
 
 
 @kernel(contract=True)
-def _corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data):
-    """Multilinear value of the six outputs in cell (i0 .. i6) at fractions (t0 .. t6), and a status.
+def _corner_sum(i0, i1, i2, i3, i4, i5, i6, u0, w0, u1, w1, t2, t3, t4, t5, t6, n, data):
+    """Interpolated value of the six outputs in cell (i0 .. i6), and a status.
 
-    The sum over the 128 corners of prod_k (t_k or 1 - t_k) times the corner's node values, as nested loops
+    ``u0, w0`` are the lower / upper altitude weights (:func:`altitude_weights`), ``t1 .. t6`` the fractions
+    of the other axes. The sum over the 128 corners of the product of the axis weights (u0 or w0; t_k or
+    1 - t_k) times the corner's node values, as nested loops
     over the first five axes (32 weights built up level by level, zero weights skipped); each block adds
     its weight times two runs of 12 contiguous floats (nodes (i5, i6), (i5, i6 + 1) and (i5 + 1, i6),
     (i5 + 1, i6 + 1)), and the (delta_e, phi) bilinear weights are applied once at the end. Offsets are
@@ -375,17 +519,17 @@ def _corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data)
     p0 = p1 = p2 = p3 = p4 = p5 = p6 = p7 = p8 = p9 = p10 = p11 = 0.0
     q0 = q1 = q2 = q3 = q4 = q5 = q6 = q7 = q8 = q9 = q10 = q11 = 0.0
     for b0 in range(2):
-        w0 = t0 if b0 else 1.0 - t0
-        if w0 == 0.0:
+        wh = w0 if b0 else u0
+        if wh == 0.0:
             continue
         o0 = base + (s0 if b0 else zero)
         for b1 in range(2):
-            w1 = w0 * (t1 if b1 else 1.0 - t1)
-            if w1 == 0.0:
+            wm = wh * (w1 if b1 else u1)
+            if wm == 0.0:
                 continue
             o1 = o0 + (s1 if b1 else zero)
             for b2 in range(2):
-                w2 = w1 * (t2 if b2 else 1.0 - t2)
+                w2 = wm * (t2 if b2 else 1.0 - t2)
                 if w2 == 0.0:
                     continue
                 o2 = o1 + (s2 if b2 else zero)
@@ -437,12 +581,12 @@ def _corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, n, data)
     if math.isnan(lift + drag + moment + thrust + n_f + n_a):
         k0, k1, k2, k3, k4, k5 = node_strides(n)
         node = i0 * k0 + i1 * k1 + i2 * k2 + i3 * k3 + i4 * k4 + i5 * k5 + i6
-        return _corner_sum_careful(node, k0, k1, k2, k3, k4, k5, t0, t1, t2, t3, t4, t5, t6, data)
+        return _corner_sum_careful(node, k0, k1, k2, k3, k4, k5, u0, w0, u1, w1, t2, t3, t4, t5, t6, data)
     return lift, drag, moment, thrust, n_f, n_a, OK
 
 
 @kernel
-def _corner_sum_careful(base, s0, s1, s2, s3, s4, s5, t0, t1, t2, t3, t4, t5, t6, data):
+def _corner_sum_careful(base, s0, s1, s2, s3, s4, s5, u0, w0, u1, w1, t2, t3, t4, t5, t6, data):
     """Corner loop that skips zero weights and returns ``CHOKED`` on a NaN corner of non-zero weight.
 
     Corner c (0 <= c < 128) takes the upper node of axis k where bit 6 - k of c is set.
@@ -450,7 +594,7 @@ def _corner_sum_careful(base, s0, s1, s2, s3, s4, s5, t0, t1, t2, t3, t4, t5, t6
     nan = np.nan
     lift = drag = moment = thrust = n_f = n_a = 0.0
     for c in range(128):
-        w = (t0 if c & 64 else 1.0 - t0) * (t1 if c & 32 else 1.0 - t1) * (t2 if c & 16 else 1.0 - t2)
+        w = (w0 if c & 64 else u0) * (w1 if c & 32 else u1) * (t2 if c & 16 else 1.0 - t2)
         w *= (t3 if c & 8 else 1.0 - t3) * (t4 if c & 4 else 1.0 - t4)
         w *= (t5 if c & 2 else 1.0 - t5) * (t6 if c & 1 else 1.0 - t6)
         if w == 0.0:

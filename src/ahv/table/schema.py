@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -12,7 +13,7 @@ import numpy as np
 from ahv.errors import (
     ConfigError,
 )
-from ahv.table.forcetable import SCHEMA_VERSION, ForceTable
+from ahv.table.forcetable import CHOKE_AXES, SCHEMA_VERSION, SCHEMA_VERSION_NO_CHOKE, ForceTable
 from ahv.table.grid import (
     AXIS_NAMES,
     AXIS_UNITS,
@@ -24,6 +25,11 @@ from ahv.table.grid import (
     OUTPUT_VARIABLES,
     TableGrid,
 )
+
+
+class TableSchemaWarning(UserWarning):
+    """A force-table file of the earlier schema (version "1", no ``phi_choke``) was loaded: choking is then
+    read from its NaN nodes, as before the choking limit was stored."""
 
 
 def _uniform_axis(name: str, values: np.ndarray) -> tuple[float, float, int]:
@@ -71,6 +77,12 @@ def load_table(path: str | os.PathLike[str]) -> ForceTable:
         If the file is not readable as netCDF4 or breaks the schema (missing dimension, variable or
         attribute, wrong units, non-uniform or non-increasing axis, +-inf data, wrong schema version);
         the message names what is wrong.
+
+    Warns
+    -----
+    TableSchemaWarning
+        For a schema-1 file (no ``phi_choke``): its lookups report choking for any cell with a NaN corner
+        of non-zero weight, as before, so its usable envelope ends up to one phi step short of the model's.
     """
     import xarray as xr
 
@@ -94,10 +106,11 @@ def load_table(path: str | os.PathLike[str]) -> ForceTable:
 
 def _from_dataset(ds: Any, path: Path | None) -> ForceTable:
     version = ds.attrs.get("schema_version")
+    supported = (SCHEMA_VERSION_NO_CHOKE, SCHEMA_VERSION)
     if version is None:
-        raise ConfigError("missing global attribute 'schema_version' (expected '1')")
-    if str(version) != SCHEMA_VERSION:
-        raise ConfigError(f"schema_version={version!r} is not supported (expected {SCHEMA_VERSION!r})")
+        raise ConfigError(f"missing global attribute 'schema_version' (expected one of {supported})")
+    if str(version) not in supported:
+        raise ConfigError(f"schema_version={version!r} is not supported (expected one of {supported})")
     axes = []
     for name in AXIS_NAMES:
         if name not in ds.dims:
@@ -108,7 +121,8 @@ def _from_dataset(ds: Any, path: Path | None) -> ForceTable:
         _check_units("axis", name, coord.attrs, AXIS_UNITS[name])
         axes.append(_uniform_axis(name, np.asarray(coord.values, dtype=np.float64)))
     grid = TableGrid(*(tuple(ax[j] for ax in axes) for j in range(3)))
-    data = np.empty((grid.n_nodes, N_OUT))
+    single = all(ds[name].dtype == np.float32 for name in OUTPUT_VARIABLES if name in ds.data_vars)
+    data = np.empty((grid.n_nodes, N_OUT), dtype=np.float32 if single else np.float64)  # the file's precision
     for j, name in enumerate(OUTPUT_VARIABLES):
         if name not in ds.data_vars:
             raise ConfigError(f"missing data variable {name!r} (required: {', '.join(OUTPUT_VARIABLES)})")
@@ -116,7 +130,7 @@ def _from_dataset(ds: Any, path: Path | None) -> ForceTable:
         if set(var.dims) != set(AXIS_NAMES) or len(var.dims) != N_AXES:
             raise ConfigError(f"variable {name!r} has dimensions {var.dims}; expected {AXIS_NAMES}")
         _check_units("variable", name, var.attrs, OUTPUT_UNITS[name])
-        values = np.asarray(var.transpose(*AXIS_NAMES).values, dtype=np.float64)
+        values = np.asarray(var.transpose(*AXIS_NAMES).values, dtype=data.dtype)
         if np.isinf(values).any():
             raise ConfigError(f"variable {name!r} contains +-inf (use NaN for nodes without data)")
         data[:, j] = values.reshape(-1)
@@ -126,5 +140,29 @@ def _from_dataset(ds: Any, path: Path | None) -> ForceTable:
         if set(var.dims) != set(AXIS_NAMES) or len(var.dims) != N_AXES:
             raise ConfigError(f"variable 'status' has dimensions {var.dims}; expected {AXIS_NAMES}")
         status = np.asarray(var.transpose(*AXIS_NAMES).values).reshape(-1).astype(np.int8)
+    choke = None
+    if str(version) == SCHEMA_VERSION:
+        if "phi_choke" not in ds.data_vars:
+            raise ConfigError(
+                f"missing data variable 'phi_choke' (required by schema_version {SCHEMA_VERSION!r}, "
+                f"dimensions {CHOKE_AXES})"
+            )
+        var = ds["phi_choke"]
+        if set(var.dims) != set(CHOKE_AXES) or len(var.dims) != len(CHOKE_AXES):
+            raise ConfigError(f"variable 'phi_choke' has dimensions {var.dims}; expected {CHOKE_AXES}")
+        _check_units("variable", "phi_choke", var.attrs, "1")
+        choke = np.asarray(var.transpose(*CHOKE_AXES).values, dtype=np.float64).reshape(-1)
+        if np.isneginf(choke).any() or (choke < 0.0).any():
+            raise ConfigError("variable 'phi_choke' has negative values (Phi_choke >= 0; NaN = no limit)")
+    else:
+        where = f" {str(path)!r}" if path is not None else ""
+        warnings.warn(
+            f"force table{where} has schema_version {SCHEMA_VERSION_NO_CHOKE!r} (no 'phi_choke' variable): "
+            f"thermal choking is read from its NaN nodes, so a cell with a NaN corner of non-zero weight is "
+            f"reported choked and the usable envelope ends up to one phi step short of the model's; add "
+            f"phi_choke (schema {SCHEMA_VERSION!r}) or rebuild the table for the exact limit",
+            TableSchemaWarning,
+            stacklevel=3,
+        )
     attrs = {k: str(v) for k, v in ds.attrs.items()}
-    return ForceTable(grid, data, status, attrs, path=path)
+    return ForceTable(grid, data, status, attrs, path=path, choke=choke)
