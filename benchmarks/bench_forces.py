@@ -7,23 +7,39 @@ compiles them; the best of 3 loop wall times / N is the per-call cost. The same 
 controller's rigid design model (paper Eq. 43: L, D, M, T at (delta_e, Phi), (0, Phi), (delta_e, 0), (0, 0),
 eta = 0, q = 0.01 rad/s) as one design_forces_kernel call and as the four forces_rates_kernel calls it
 replaces. The build is timed after a warm-up build of the coarse grid (so numba compilation / cache loading
-is excluded). Prints one JSON line. Not a pass/fail test: machines here are shared.
+is excluded); the cache size is that of the files cached_table writes (the netCDF file and the raw copies),
+saved to a temporary directory. Prints one JSON line. Not a pass/fail test: machines here are shared.
+
+``--choke-fill`` instead compares the ways of filling the choked nodes (ahv.table.build ``FILL_*``) on a
+table with the default grid's steps over M 4.6-7.4, 20-30 km: RMS and max error of each output (in % of
+its scale, as tests/test_table.py) on 4000 states within 0.1 of the choking limit, of which those below
+it are compared, and the error of the interpolated limit.
 
     .venv/bin/python benchmarks/bench_forces.py [N]
+    .venv/bin/python benchmarks/bench_forces.py --choke-fill
 """
 
 from __future__ import annotations
 
 import json
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numba
 import numpy as np
 
 from ahv.atmosphere import us1976_kernel
-from ahv.forces.model import ForceModel, design_forces_kernel, forces_kernel, forces_rates_kernel
-from ahv.table import POLICY_ERROR, build_table, table_lookup_kernel
+from ahv.forces.model import (
+    ForceModel,
+    choking_limit_kernel,
+    design_forces_kernel,
+    forces_kernel,
+    forces_rates_kernel,
+)
+from ahv.table import GRIDS, POLICY_ERROR, build_table, choke_lookup_kernel, table_lookup_kernel
+from ahv.table.grid import AXIS_NAMES
 from ahv.units import DEG
 
 
@@ -95,6 +111,18 @@ def _lookup(n, start, step, nn, data, choke):
 
 
 @numba.njit
+def _choke_lookup(n, start, step, nn, choke):
+    acc = 0.0
+    bad = 0
+    for i in range(n):
+        h, v, alpha, eta_f, _, _, _ = _state(i)
+        r = choke_lookup_kernel(h, v, alpha, eta_f, start, step, nn, choke, POLICY_ERROR)
+        acc += r[0]
+        bad += r[1] != 0
+    return acc, bad
+
+
+@numba.njit
 def _states_only(n):
     acc = 0.0
     for i in range(n):
@@ -124,29 +152,117 @@ def main(n: int = 200_000) -> dict:
     design_ns, (_, bad_design) = _best_ns(_design, n, model.params)
     four_ns, _ = _best_ns(_design_four_direct, n // 4, model.params)
     lookup_ns, (_, bad_lookup) = _best_ns(_lookup, n, *table.kernel_arrays)
+    start, step, nn, _, choke = table.kernel_arrays
+    choke_ns, (_, bad_choke) = _best_ns(_choke_lookup, n, start, step, nn, choke)
+    with tempfile.TemporaryDirectory() as tmp:
+        from ahv.table.cache import _save_fast
+
+        t0 = time.perf_counter()
+        path = table.save(Path(tmp) / "default.nc")
+        _save_fast(table, path.with_suffix(".npy"))
+        save_s = time.perf_counter() - t0
+        cache_mb = sum(f.stat().st_size for f in Path(tmp).iterdir()) / 1e6
     out = {
         "n_calls": n,
         "direct_ns_per_call": round(direct_ns, 1),
         "design_ns_per_call": round(design_ns, 1),
         "design_as_four_direct_calls_ns": round(four_ns, 1),
         "lookup_ns_per_call": round(lookup_ns, 1),
+        "choke_lookup_ns_per_call": round(choke_ns, 1),
         "state_generation_ns_per_call": round(state_ns, 1),
         "ratio_direct_over_lookup": round(direct_ns / lookup_ns, 2),
-        "non_ok_calls": {"direct": int(bad_direct), "lookup": int(bad_lookup), "design": int(bad_design)},
+        "non_ok_calls": {
+            "direct": int(bad_direct),
+            "lookup": int(bad_lookup),
+            "design": int(bad_design),
+            "choke_lookup": int(bad_choke),
+        },
         "default_build_s": round(build_s, 2),
+        "default_save_s": round(save_s, 2),
         "default_nodes": table.grid.n_nodes,
         "default_data_MB": round(table.data.nbytes / 1e6, 1),
+        "default_cache_MB": round(cache_mb, 1),
         "numba_threads": numba.get_num_threads(),
         "targets": {
             "direct_ns_per_call": 1400,
             "design_ns_per_call": 2500,
             "lookup_ns_per_call": 1000,
             "default_build_s": 60,
+            "default_cache_MB": 500,
         },
     }
     print(json.dumps(out))
     return out
 
 
+CHOKE_BOX = {
+    "altitude_m": (20e3, 30e3),
+    "mach": (4.6, 7.4),
+    "alpha_deg": (0.0, 6.0),
+    "eta_f": (0.0, 10.0),
+    "eta_a": (0.0, 8.0),
+    "delta_e_deg": (5.0, 20.0),
+}
+
+
+def choke_fill(n: int = 4000) -> dict:
+    """Table vs direct near the choking limit for each fill of the choked nodes (module docstring)."""
+    from ahv.table import build as table_build
+
+    model = ForceModel()
+    no_diag = np.empty(0)
+    rng = np.random.default_rng(5)
+    rows = []
+    while len(rows) < n:
+        c = [rng.uniform(*CHOKE_BOX[a]) for a in AXIS_NAMES[:6]]
+        h, v = c[0], c[1] * us1976_kernel(c[0])[3]
+        limit, st = choking_limit_kernel(h, v, c[2] * DEG, c[3], model.params)
+        phi = limit + rng.uniform(-0.1, 0.1)
+        if st == 0 and 0.0 <= phi <= 0.6:
+            rows.append((h, v, c[2] * DEG, c[3], c[4], c[5] * DEG, phi, limit))
+    states = np.array(rows)
+    direct = np.array([forces_kernel(*s[:7], model.params, no_diag) for s in states])
+    below = direct[:, 6] == 0
+    scale = np.abs(direct[below, :6]).max(axis=0)
+    for j in range(6):  # ptp for the moment and any output that changes sign
+        f = direct[below, j]
+        if j == 2 or not (f.min() > 0.0 or f.max() < 0.0):
+            scale[j] = np.ptp(f)
+    grid = GRIDS["default"].subgrid(**CHOKE_BOX, phi=(0.0, 0.6))
+    out: dict = {"states": n, "below_limit": int(below.sum()), "outputs": OUTPUTS, "fills": {}}
+    fills = {
+        "limit_secant": table_build.FILL_LIMIT_SECANT,
+        "node_extrapolation": table_build.FILL_NODE_EXTRAPOLATION,
+        "limit_value": table_build.FILL_LIMIT_VALUE,
+        "none_nan": table_build.FILL_NONE,
+    }
+    for name, fill in fills.items():
+        table = table_build._build(model, grid, False, "bench", fill)
+        arrays = table.kernel_arrays
+        looked_up = np.array([table_lookup_kernel(*s[:7], *arrays, POLICY_ERROR) for s in states])
+        ok = below & (looked_up[:, 6] == 0)
+        err = (looked_up[ok, :6] - direct[ok, :6]) / scale * 100.0
+        near = (states[ok, 6] - states[ok, 7]) > -0.02
+        out["fills"][name] = {
+            "finite_below_limit": int(ok.sum()),
+            "rms_percent": [round(float(x), 3) for x in np.sqrt((err**2).mean(axis=0))],
+            "max_percent": [round(float(x), 3) for x in np.abs(err).max(axis=0)],
+            "rms_percent_within_0.02": [round(float(x), 3) for x in np.sqrt((err[near] ** 2).mean(axis=0))]
+            if near.any()
+            else None,
+        }
+    start, step, nn, _, choke = arrays
+    limits = np.array([choke_lookup_kernel(*s[:4], start, step, nn, choke, POLICY_ERROR)[0] for s in states])
+    out["phi_choke_max_abs_error"] = round(float(np.abs(limits - states[:, 7]).max()), 5)
+    print(json.dumps(out))
+    return out
+
+
+OUTPUTS = ["lift", "drag", "moment", "thrust", "N_f", "N_a"]
+
+
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 200_000)
+    if "--choke-fill" in sys.argv[1:]:
+        choke_fill()
+    else:
+        main(int(sys.argv[1]) if len(sys.argv) > 1 else 200_000)
