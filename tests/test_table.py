@@ -353,7 +353,7 @@ def test_nodes_equal_direct_model(coarse):
         idx = np.unravel_index(flat, coarse.grid.shape)
         coords = np.array([coarse.grid.nodes(a)[i] for a, i in zip(AXIS_NAMES, idx, strict=True)])
         direct = dataclasses.astuple(MODEL.evaluate(*_state(coords)))[:6]
-        stored = np.float32(direct)  # the built table stores float32 (ForceTable)
+        stored = np.float32(direct).astype(np.float64)  # built tables hold float32-rounded values
         np.testing.assert_array_equal(coarse.data[flat], stored)  # same float operations as the build
         np.testing.assert_array_equal(dataclasses.astuple(coarse.lookup(*_state(coords)))[:6], stored)
 
@@ -411,8 +411,8 @@ def test_out_of_range_names_axis_and_range(coarse):
     cases = {
         0: (45_000.0, "altitude_m", "[14000, 38000]"),
         1: (12.0 * a, "mach", "[4, 11]"),
-        2: (12.0 * DEG, "alpha_deg", "[-4, 10]"),
-        3: (-11.0, "eta_f", "[-10, 25]"),
+        2: (12.0 * DEG, "alpha_deg", "[-3, 9]"),
+        3: (-6.0, "eta_f", "[-5, 25]"),
         4: (17.0, "eta_a", "[-8, 16]"),
         5: (-31.0 * DEG, "delta_e_deg", "[-30, 30]"),
         6: (0.7, "phi", "[0, 0.6]"),
@@ -433,10 +433,10 @@ def test_clip_policy_returns_edge_value(coarse):
     clipped = coarse.lookup(45_000.0, 8.0 * us1976_kernel(45_000.0)[3], 3.0 * DEG, 6.0, 2.0, 10.0 * DEG, 0.2,
                             policy="clip")  # fmt: skip
     assert clipped == edge
-    hi_alpha = coarse.lookup(38_000.0, 8.0 * a, 10.0 * DEG, 6.0, 2.0, 10.0 * DEG, 0.2)
+    hi_alpha = coarse.lookup(38_000.0, 8.0 * a, 9.0 * DEG, 6.0, 2.0, 10.0 * DEG, 0.2)
     assert coarse.lookup(38_000.0, 8.0 * a, 25.0 * DEG, 6.0, 2.0, 10.0 * DEG, 0.2, policy="clip") == hi_alpha
     assert coarse.phi_choke(38_000.0, 8.0 * a, 25.0 * DEG, 6.0, policy="clip") == coarse.phi_choke(
-        38_000.0, 8.0 * a, 10.0 * DEG, 6.0
+        38_000.0, 8.0 * a, 9.0 * DEG, 6.0
     )
     with pytest.raises(ConfigError, match="policy"):
         coarse.lookup(38_000.0, 8.0 * a, 3.0 * DEG, policy="extrapolate")
@@ -462,7 +462,7 @@ def test_choked_state_raises_thermal_choking_with_the_limit(coarse):
 
 def test_detached_nodes_stay_nan_with_their_status(coarse):
     detached = np.flatnonzero(coarse.status == DETACHED)
-    assert detached.size > 0  # M 4.5, alpha 10 deg with the ramp deflected by eta_f = 40
+    assert detached.size > 0  # M 4, alpha 9 deg, delta_e 30 deg: the elevator shock detaches
     assert np.isnan(coarse.data[detached]).all()
     idx = np.unravel_index(detached[0], coarse.grid.shape)
     coords = np.array([coarse.grid.nodes(a)[i] for a, i in zip(AXIS_NAMES, idx, strict=True)])
@@ -481,21 +481,21 @@ def test_non_finite_input(coarse):
 
 # --- grid ---------------------------------------------------------------------------------------------
 def test_builtin_grids_cover_envelope():
-    """The flight envelope of issue 13 (h 15-38 km, M 4.5-11) and the states the built-in scenarios visit
-    on direct forces with room: fig3 with negative steps reaches eta_a = 8.9 (the former axis ended at 8),
-    eta_f = 12.3 and 20.1 km; fig2b delta_e = 19 deg; Phi 0..0.55 (actuator)."""
+    """The flight envelope of issue 13 (h 15-38 km: trims end at 35 km; M 4.5-11) and the states the built-in
+    scenarios visit on direct forces, with room: fig3 with negative steps reaches eta_a = 8.9 (the former
+    axis ended at 8), eta_f = 12.3 and 20.1 km; fig2b delta_e = 19 deg; Phi 0..0.55 (actuator)."""
     for name in ("default", "coarse"):
         g = TableGrid.builtin(name)
         lo, hi = dict(zip(AXIS_NAMES, g.start, strict=True)), dict(zip(AXIS_NAMES, g.stop, strict=True))
         assert lo["mach"] <= 4.5 and hi["mach"] >= 11
         assert lo["altitude_m"] <= 15e3 and hi["altitude_m"] >= 38e3  # rigid trims end at 35 km
-        assert lo["alpha_deg"] <= -4 and hi["alpha_deg"] >= 10
+        assert lo["alpha_deg"] <= -3 and hi["alpha_deg"] >= 9  # trims: -1.8 (M 11 / 15 km) to ~5 deg
         assert lo["delta_e_deg"] <= -30 and hi["delta_e_deg"] >= 30
         assert lo["phi"] <= 0 and hi["phi"] >= 0.6
-        assert lo["eta_f"] <= -10 and hi["eta_f"] >= 2 * 12.3
+        assert lo["eta_f"] <= -5 and hi["eta_f"] >= 2 * 12.3
         assert hi["eta_a"] - lo["eta_a"] >= 2 * 12.0 and lo["eta_a"] <= -8 and hi["eta_a"] >= 1.5 * 8.9
-    # size: <= 12 M nodes keeps the cache (float32 netCDF + raw copy, ~39 bytes per node) under 500 MB
-    assert 1e6 <= GRIDS["default"].n_nodes <= 12e6
+    # size: <= 7.5 M nodes keeps the cache (float32 netCDF + float64 raw copy, ~63 bytes per node) < 500 MB
+    assert 1e6 <= GRIDS["default"].n_nodes <= 7.5e6
     assert GRIDS["coarse"].n_nodes < 10_000
 
 
@@ -543,7 +543,7 @@ def test_save_load_round_trip(coarse, tmp_path):
     np.testing.assert_array_equal(loaded.status, coarse.status)
     assert loaded.grid == coarse.grid
     assert loaded.attrs == coarse.attrs
-    assert loaded.data.flags.c_contiguous and loaded.data.dtype == np.float32  # as built
+    assert loaded.data.flags.c_contiguous and loaded.data.dtype == np.float64
     assert loaded.status.dtype == np.int8
     for key in ("ahv_version", "vehicle_hash", "vehicle_toml", "force_options", "grid", "created_utc"):
         assert loaded.attrs[key]
@@ -558,6 +558,7 @@ def test_save_load_round_trip(coarse, tmp_path):
             assert ds[a].attrs["units"] == AXIS_UNITS[a]
         for v in OUTPUT_VARIABLES:
             assert ds[v].attrs["units"] == OUTPUT_UNITS[v]
+            assert ds[v].dtype == np.float32  # built tables: float32 values, stored without loss
         assert ds["phi_choke"].dims == CHOKE_AXES == ("altitude_m", "mach", "alpha_deg", "eta_f")
         assert ds["phi_choke"].attrs["units"] == "1"
     info = loaded.info()
@@ -619,6 +620,16 @@ def test_load_user_table_without_status(coarse, tmp_path):
     np.testing.assert_allclose(user.data, coarse.data, rtol=1e-6)
     np.testing.assert_allclose(user.choke, coarse.choke, rtol=1e-6)
     np.testing.assert_array_equal(user.status == CHOKED, np.isnan(coarse.data).any(axis=1))
+
+
+def test_float64_values_are_saved_as_float64(coarse, tmp_path):
+    table = ForceTable(
+        coarse.grid, coarse.data * (1.0 + 1e-12), coarse.status, coarse.attrs, choke=coarse.choke
+    )
+    path = table.save(tmp_path / "f64.nc")
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        assert ds["lift_N_per_m"].dtype == np.float64
+    np.testing.assert_array_equal(load_table(path).data, table.data)
 
 
 def test_schema_1_file_loads_with_a_warning_and_chokes_as_before(coarse, tmp_path):

@@ -107,8 +107,8 @@ Lookup and out-of-range policy
 that scale with the free-stream pressure, p ~ exp(-h / H0) (:func:`altitude_weights`,
 :data:`ALTITUDE_SCALE_M`; the forces are p times a function of the other coordinates, so F / p is what
 varies gently with h), and in Mach with weights that scale with M (:func:`mach_weights`; supersonic loads
-~ p M). Node values are reproduced exactly. The built tables store float32 values (the arithmetic is
-float64); a table read from a float64 file stays float64.
+~ p M). Node values are reproduced exactly. Built tables hold node values rounded to float32 (their files
+store float32), as float64 in memory: the lookup is faster on float64 nodes.
 
 By default (``policy="error"``) a coordinate outside its axis (beyond a tolerance of 1e-9 of the step)
 returns ``BELOW_RANGE`` / ``ABOVE_RANGE`` and :meth:`ForceTable.lookup` raises

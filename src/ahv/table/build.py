@@ -272,7 +272,7 @@ def _build(model: ForceModel, grid: str | TableGrid, progress: bool, source: str
         raise ConfigError(f"build_table needs a ForceModel, got {type(model).__name__}")
     grid = resolve_grid(grid)
     n_nodes = grid.n_nodes
-    data = np.empty((n_nodes, N_OUT), dtype=np.float32)  # storage: float32 (ForceTable), float64 arithmetic
+    data = np.empty((n_nodes, N_OUT))
     status = np.empty(n_nodes, dtype=np.int8)
     choke = np.empty(math.prod(grid.n[:4]))
     start = np.array(grid.start)
@@ -303,6 +303,7 @@ def _build(model: ForceModel, grid: str | TableGrid, progress: bool, source: str
         codes[(codes == OK) & ~np.isfinite(block).all(axis=1)] = -1  # a model bug, not an envelope limit
         block[codes != OK] = np.nan
         _fill_choked_chunk(i0, i1, start, step, n, model.params, data, status, choke, fill)
+        block[:] = block.astype(np.float32)  # the storage precision (ForceTable, file schema)
 
     t0 = time.perf_counter()
     if progress:
@@ -345,9 +346,8 @@ def _build(model: ForceModel, grid: str | TableGrid, progress: bool, source: str
     return ForceTable(grid, data, status, attrs, choke=choke)
 
 
-def _rtol(data: np.ndarray) -> float:
-    """Agreement tolerance of stored node values with the kernel's: the storage precision (2 ulps)."""
-    return 2.0 * float(np.finfo(data.dtype).eps) if data.dtype == np.float32 else 1e-9
+STORAGE_RTOL = 2.0**-23
+"""Relative agreement of a stored node value with the kernel's: 2 ulps of float32, the storage precision."""
 
 
 def _agrees_with_model(
@@ -374,7 +374,7 @@ def _agrees_with_model(
         stored = int(status[flat])
         if stored != st and not (st == OK and stored == -1) and not (st == CHOKED and stored != OK):
             return False
-        if st == OK and not np.allclose(data[flat], out, rtol=_rtol(data), atol=0.0, equal_nan=True):
+        if st == OK and not np.allclose(data[flat], out, rtol=STORAGE_RTOL, atol=0.0, equal_nan=True):
             return False
         if choke is not None:
             pc, st = choking_limit_kernel(x[0], v, x[2] * DEG, x[3], model.params)

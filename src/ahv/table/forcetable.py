@@ -57,8 +57,8 @@ _ENCODING = {"zlib": True, "complevel": 1, "shuffle": True}
 
 
 class ForceTable:
-    """A 7-D force table: uniform axes, node data ``(n_nodes, 6)`` C-contiguous float32 or float64, node
-    status, the thermal-choking limit, attrs.
+    """A 7-D force table: uniform axes, node data ``(n_nodes, 6)`` C-contiguous float64, node status, the
+    thermal-choking limit, attrs.
 
     Build one with :func:`build_table` or :func:`cached_table`, read one with :func:`load_table`.
 
@@ -68,9 +68,9 @@ class ForceTable:
         The axes.
     data : ndarray, shape (grid.n_nodes, 6)
         Node values in :data:`OUTPUT_VARIABLES` order, flat index in C order of :data:`AXIS_NAMES`
-        (converted to C-contiguous float64 unless float32: the built tables store float32, whose rounding,
-        <= 6e-8 of each value, is four orders below the interpolation error; the kernels compute in
-        float64 either way).
+        (converted to C-contiguous float64). Built tables hold values rounded to float32 (the storage
+        precision of their files; <= 6e-8 of each value, four orders of magnitude below the interpolation
+        error), kept as float64 because the lookup is faster on float64 nodes.
     status : ndarray of int8, shape (grid.n_nodes,), optional
         Kernel status per node; default: ``OK`` where the row is finite, ``CHOKED`` elsewhere.
     attrs : mapping, optional
@@ -100,8 +100,7 @@ class ForceTable:
     ) -> None:
         if not isinstance(grid, TableGrid):
             raise ConfigError(f"ForceTable grid must be a TableGrid, got {type(grid).__name__}")
-        data = np.asarray(data)
-        data = np.ascontiguousarray(data, dtype=np.float32 if data.dtype == np.float32 else np.float64)
+        data = np.ascontiguousarray(data, dtype=np.float64)
         if data.shape != (grid.n_nodes, N_OUT):
             raise ConfigError(f"ForceTable data has shape {data.shape}, expected ({grid.n_nodes}, {N_OUT})")
         if np.isinf(data).any():
@@ -399,10 +398,14 @@ class ForceTable:
 
         shape = self.grid.shape
         coords = {a: xr.Variable(a, self.grid.nodes(a), attrs={"units": AXIS_UNITS[a]}) for a in AXIS_NAMES}
+        # float32 in the file when that loses nothing (built tables), else float64
+        columns = [self.data[:, j].astype(np.float32) for j in range(N_OUT)]
+        if not all(np.array_equal(c, self.data[:, j], equal_nan=True) for j, c in enumerate(columns)):
+            columns = [self.data[:, j] for j in range(N_OUT)]
         data_vars = {
             name: xr.Variable(
                 AXIS_NAMES,
-                self.data[:, j].reshape(shape),
+                columns[j].reshape(shape),
                 attrs={"units": OUTPUT_UNITS[name], "long_name": OUTPUT_NAMES[j]},
             )
             for j, name in enumerate(OUTPUT_VARIABLES)
@@ -425,7 +428,8 @@ class ForceTable:
 
         The file is written to a temporary file in the same directory and moved over ``path`` with
         :func:`os.replace`, so readers never see a partial file. Data variables are stored with the
-        standard netCDF4 zlib (level 1) and shuffle filters, about half the raw size for the default grid.
+        standard netCDF4 zlib (level 1) and shuffle filters, about half the raw size for the default grid;
+        the outputs as float32 when every value is a float32 (as in built tables), else float64.
 
         Returns
         -------

@@ -206,21 +206,21 @@ def _axis_index(axis: str) -> int:
 
 
 GRIDS: dict[str, TableGrid] = {
-    # default: steps 6 km, M 1, 0.5 deg, 5, 6, 1.5 deg, 0.15; 9 512 000 nodes (228 MB of float32). The box
-    # covers what the built-in scenarios and the Table 1 conditions visit, with room (h 20-32 km, M 6.5-8.3,
-    # alpha 0.2-3.7 deg, eta_f 0.9-12.3, eta_a 0-9.0, delta_e 8-19 deg, Phi 0-0.55), and the trimmable
-    # envelope (h 14-38 km, M 4-11; eta_a twice the former -4..8, which fig3 with negative steps left at
-    # 8.9). The nodes put the design point (M 8, 26 km) and the US-1976 layer boundaries (20, 32 km) on
-    # nodes. The steps are set by measurement (docs/force-table.md): the pressure- and Mach-scaled weights
-    # (kernels.altitude_weights, mach_weights) make altitude and Mach cheap, and the closed-loop agreement
-    # with the direct forces while the throttle is saturated (fig3) is set by the convexity of the drag in
-    # alpha, eta_f, eta_a and delta_e, so these are finer than before. RMS error near the M 8 / 26 km,
-    # M 6.5 / 24 km and M 8 / 20 km trims <= 0.5 % (tests/test_table.py).
+    # default: steps 6 km, M 1, 0.5 deg, 5, 6, 1.5 deg, 0.15; 7 175 000 nodes (344 MB as float64, values
+    # rounded to float32). The box covers what the built-in scenarios and the Table 1 conditions visit, with
+    # room (h 20-32 km, M 6.5-8.3, alpha 0.2-3.7 deg, eta_f 0.9-12.3, eta_a 0-9.0, delta_e 8-19 deg,
+    # Phi 0-0.55), and the trimmable envelope (h 14-38 km, M 4-11; eta_a twice the former -4..8, which fig3
+    # with negative steps left at 8.9). The design point (M 8, 26 km) and the US-1976 layer boundaries (20,
+    # 32 km) are nodes. The steps are set by measurement (docs/force-table.md): the pressure- and
+    # Mach-scaled weights (kernels.altitude_weights, mach_weights) make altitude and Mach cheap, and the
+    # closed-loop agreement with the direct forces while the throttle is saturated (fig3) is set by the
+    # convexity of the drag in alpha, eta_f, eta_a and delta_e, so these are finer than before. RMS error
+    # near the M 8 / 26 km, M 6.5 / 24 km and M 8 / 20 km trims <= 0.5 % (tests/test_table.py).
     "default": TableGrid.from_axes(
         altitude_m=(14_000.0, 38_000.0, 5),
         mach=(4.0, 11.0, 8),
-        alpha_deg=(-4.0, 10.0, 29),
-        eta_f=(-10.0, 25.0, 8),
+        alpha_deg=(-3.0, 9.0, 25),
+        eta_f=(-5.0, 25.0, 7),
         eta_a=(-8.0, 16.0, 5),
         delta_e_deg=(-30.0, 30.0, 41),
         phi=(0.0, 0.6, 5),
@@ -229,14 +229,14 @@ GRIDS: dict[str, TableGrid] = {
     "coarse": TableGrid.from_axes(
         altitude_m=(14_000.0, 38_000.0, 3),
         mach=(4.0, 11.0, 3),
-        alpha_deg=(-4.0, 10.0, 4),
-        eta_f=(-10.0, 25.0, 3),
+        alpha_deg=(-3.0, 9.0, 4),
+        eta_f=(-5.0, 25.0, 3),
         eta_a=(-8.0, 16.0, 3),
         delta_e_deg=(-30.0, 30.0, 4),
         phi=(0.0, 0.6, 4),
     ),
 }
-"""Built-in grids; both cover h 14-38 km, M 4-11, alpha -4..10 deg, eta_f -10..25, eta_a -8..16,
+"""Built-in grids; both cover h 14-38 km, M 4-11, alpha -3..9 deg, eta_f -5..25, eta_a -8..16,
 delta_e -30..30 deg and phi 0..0.6 (actuator limit 0.55; thermal choking below ~M 7 at high phi)."""
 
 

@@ -277,7 +277,7 @@ def table_lookup_kernel(
         First node and spacing of each axis of :data:`AXIS_NAMES` [axis units].
     n : ndarray of int64, shape (7,)
         Nodes per axis.
-    data : ndarray of float32 or float64, shape (prod(n), 6), C-contiguous
+    data : ndarray of float64, shape (prod(n), 6), C-contiguous
         Node values, flat index in C order of the axes.
     choke : ndarray of float64, shape (n[0] n[1] n[2] n[3],) or (0,)
         The thermal-choking limit Phi_choke at the (altitude, Mach, alpha, eta_f) nodes, C order; empty for a

@@ -121,8 +121,7 @@ def _from_dataset(ds: Any, path: Path | None) -> ForceTable:
         _check_units("axis", name, coord.attrs, AXIS_UNITS[name])
         axes.append(_uniform_axis(name, np.asarray(coord.values, dtype=np.float64)))
     grid = TableGrid(*(tuple(ax[j] for ax in axes) for j in range(3)))
-    single = all(ds[name].dtype == np.float32 for name in OUTPUT_VARIABLES if name in ds.data_vars)
-    data = np.empty((grid.n_nodes, N_OUT), dtype=np.float32 if single else np.float64)  # the file's precision
+    data = np.empty((grid.n_nodes, N_OUT))
     for j, name in enumerate(OUTPUT_VARIABLES):
         if name not in ds.data_vars:
             raise ConfigError(f"missing data variable {name!r} (required: {', '.join(OUTPUT_VARIABLES)})")
@@ -130,7 +129,7 @@ def _from_dataset(ds: Any, path: Path | None) -> ForceTable:
         if set(var.dims) != set(AXIS_NAMES) or len(var.dims) != N_AXES:
             raise ConfigError(f"variable {name!r} has dimensions {var.dims}; expected {AXIS_NAMES}")
         _check_units("variable", name, var.attrs, OUTPUT_UNITS[name])
-        values = np.asarray(var.transpose(*AXIS_NAMES).values, dtype=data.dtype)
+        values = np.asarray(var.transpose(*AXIS_NAMES).values, dtype=np.float64)
         if np.isinf(values).any():
             raise ConfigError(f"variable {name!r} contains +-inf (use NaN for nodes without data)")
         data[:, j] = values.reshape(-1)
