@@ -271,7 +271,8 @@ def test_the_force_table_is_keyed_by_the_calibration(tmp_path):
     t0 = cached_table(fm0, grid, progress=False, cache_dir=tmp_path)
     t1 = cached_table(fm1, grid, progress=False, cache_dir=tmp_path)
     assert len(list(tmp_path.glob("force_table_*.nc"))) == 2  # the calibrated plant did not reuse the first
-    np.testing.assert_array_equal(np.asarray(t1.data), 0.75 * np.asarray(t0.data))
+    # node values are stored rounded to float32 (ForceTable): each side within half a float32 ulp
+    np.testing.assert_allclose(np.asarray(t1.data), 0.75 * np.asarray(t0.data), rtol=2.0**-23, atol=0.0)
     check_table_calibration(t1, fm1.vehicle)
     with pytest.raises(ConfigError, match="built with calibration none"):
         check_table_calibration(t0, fm1.vehicle)

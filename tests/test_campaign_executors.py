@@ -108,8 +108,9 @@ def timing(out: Path) -> list[dict]:
 
 def test_reference_layout(reference):
     with open_results(reference) as ds:
-        # 29 metrics: 23, and 6 for the ptsmc_plus criteria (altitude, command excess, eta growth)
-        assert dict(ds.sizes) == {"run": 6, "time": 61, "channel": 11, "metric": 29}
+        # 30 metrics: 23, 6 for the ptsmc_plus criteria (altitude, command excess, eta growth), the time on
+        # the throttle's choking limit
+        assert dict(ds.sizes) == {"run": 6, "time": 61, "channel": 11, "metric": 30}
         assert ds.trajectory.dims == ("run", "time", "channel")
         np.testing.assert_allclose(ds.time.values, np.arange(61) * 0.05)
         assert "perturbation.thrust" in ds.coords and ds["perturbation.thrust"].dims == ("run",)

@@ -36,14 +36,14 @@ def short(name: str, seconds: float, source: str = "direct"):
 @pytest.mark.parametrize(
     ("source", "t_s", "v", "alpha", "delta_e"),
     [
-        # fig3 channels at 10, 50 and 100 s, measured before the controller moved behind the interface
+        # fig3 channels at 10 and 100 s, measured before the controller moved behind the interface
         # (commit 7e0198e, this machine): the seam must not change the paper's controller. The sliding-mode
         # loop amplifies last-bit differences (another CPU's libm), hence 1e-7 and not 1e-12 here; on the
-        # machine of the commit the results are identical bit for bit (docs/controller.md).
+        # machine of the commit the results are identical bit for bit (docs/controller.md). The table rows
+        # measured then belonged to the former default grid (replaced by the flight-envelope grid, issue
+        # 13); table and direct runs go through the same compiled loop and controller.
         ("direct", 10.0, 2405.9139149643693, 0.04878052181259097, 0.2655422572461945),
         ("direct", 100.0, 2442.840341889808, 0.04873832632477782, 0.2246171721361902),
-        ("table", 50.0, 2439.3462279766823, 0.048556383559499226, 0.23573291144682654),
-        ("table", 100.0, 2442.8640050817226, 0.048549669313702484, 0.2242186006239711),
     ],
 )
 def test_paper_controller_results_unchanged_by_the_seam(source, t_s, v, alpha, delta_e):

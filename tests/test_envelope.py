@@ -215,11 +215,11 @@ def test_table_source_names_points_outside_its_axes():
     from ahv.forces.model import ForceModel
     from ahv.table import build_table
 
-    table = build_table(ForceModel(), "coarse", progress=False)  # Mach axis 5-10, altitude 20-35 km
-    ds = ahv.analysis.envelope([4.5, 7.5], [27_500.0], source="table", table=table, linear=False)
-    assert str(ds.reason.sel(mach=4.5).item()) == "outside_table"
-    assert "Mach 4.5 is outside the force table's mach axis [5, 10]" in str(
-        ds.reason_text.sel(mach=4.5).item()
+    table = build_table(ForceModel(), "coarse", progress=False)  # Mach axis 4-11, altitude 14-38 km
+    ds = ahv.analysis.envelope([3.5, 7.5], [27_500.0], source="table", table=table, linear=False)
+    assert str(ds.reason.sel(mach=3.5).item()) == "outside_table"
+    assert "Mach 3.5 is outside the force table's mach axis [4, 11]" in str(
+        ds.reason_text.sel(mach=3.5).item()
     )
     assert ds.attrs["source"] == "table" and ds.attrs["phi_choke_source"] == "direct"
 

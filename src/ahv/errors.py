@@ -60,7 +60,28 @@ class OutputPathError(InputError):
 
 
 class EnvelopeError(InputError):
-    """An input outside the valid range of a relation or model (altitude, Mach, ratio, table axis)."""
+    """An input outside the valid range of a relation or model (altitude, Mach, ratio, table axis).
+
+    Where the raiser knows them, ``variable`` (a table axis or state name), ``value`` (in the axis's
+    units) and ``valid_range`` ``(lo, hi)`` name what left its range; otherwise they are None.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        variable: str | None = None,
+        value: float | None = None,
+        valid_range: tuple[float, float] | None = None,
+    ) -> None:
+        super().__init__(message)
+        self.variable, self.value, self.valid_range = variable, value, valid_range
+
+    def detail(self) -> dict[str, object]:
+        """``{"variable", "value", "valid_range"}`` (JSON types; None where unknown)."""
+        rng = None if self.valid_range is None else [float(v) for v in self.valid_range]
+        value = None if self.value is None else float(self.value)
+        return {"variable": self.variable, "value": value, "valid_range": rng}
 
 
 class DetachedShockError(EnvelopeError):

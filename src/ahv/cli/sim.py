@@ -107,6 +107,8 @@ def simulate(
     data |= {k: v for k, v in compute_metrics(result).items() if k != "status"}
     data |= {f"{fmt}_file": str(p) for fmt, p in paths.items()}
     data |= {"wall_time_s": result.info.get("wall_time_s"), "steps": result.info.get("steps")}
+    if "envelope_exit" in result.info:  # what left its range, when: variable, value, valid_range, t_s
+        data["envelope_exit"] = {k: v for k, v in result.info["envelope_exit"].items() if k != "message"}
     emit(to_jsonable(data) if json_out else data, json_out, title=f"Simulation {spec.name}: {result.status}")
     if result.status in ("diverged", "envelope"):
         typer.echo(f"ahv: simulate: {result.status}: {result.message}", err=True)

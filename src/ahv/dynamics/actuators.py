@@ -7,6 +7,14 @@ State per actuator: (position, rate). Limits (choice: the usual Simulink-style r
 because Eq. 5 states none): the command is clipped to the position limits; the position moves at the rate
 clipped to the rate limit, and not at all past a position limit; the rate state stops integrating while it
 is beyond its limit (anti-windup). Starting inside the limits, position and rate stay inside them.
+
+The throttle's upper limit. Table 5 names Phi's upper limit the "throttle thermally choked limitation":
+beyond the combustor's thermal-choking limit Phi_choke the engine has no solution (model notes §3.2), and
+Phi_choke moves with the flight state (h, M, alpha, eta_f). In a closed-loop run the position limit is
+therefore ``min(phi_max, (1 - phi_choke_margin) Phi_choke(state))``, evaluated at every step from the
+plant's force source (:func:`ahv.sim.closed_loop.throttle_limit`), so a run asking for more Phi than the
+engine can burn saturates the throttle instead of stopping. ``phi_choke_limit=False`` keeps the constant
+``phi_max`` (choking then ends a run, as before).
 """
 
 from __future__ import annotations
@@ -38,6 +46,13 @@ class ActuatorParams:
     phi_min: float = 0.0
     phi_max: float = 0.55
     phi_rate_max: float = 5.0
+    phi_choke_limit: bool = True
+    """The throttle's upper limit follows the thermal-choking limit (module docstring); False: ``phi_max``."""
+    phi_choke_margin: float = 0.02
+    """Fraction of Phi_choke kept free below the choking limit [-], in [0, 0.5). Choice: 0.02, the trim's
+    bound (``ahv.analysis.trim.CHOKE_MARGIN`` = 0.98 Phi_choke), so a trim at its bound starts at the
+    loop's limit; it exceeds the force table's interpolation error of the limit (<= 0.008 on the default
+    grid, ~1.3 % of the limit there)."""
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
@@ -52,13 +67,21 @@ class ActuatorParams:
             )
         if not self.phi_min < self.phi_max:
             raise ConfigError(f"ActuatorParams: phi_min={self.phi_min} must be < phi_max={self.phi_max}")
+        if not 0.0 <= self.phi_choke_margin < 0.5:
+            raise ConfigError(f"ActuatorParams.phi_choke_margin={self.phi_choke_margin} must be in [0, 0.5)")
 
     def to_array(self) -> np.ndarray:
-        """(omega, zeta, min, max, rate_max) for the elevator then the fuel actuator."""
+        """(omega, zeta, min, max, rate_max) for the elevator then the fuel actuator, then
+        (phi_choke_limit as 0/1, phi_choke_margin): :data:`N_AP` values."""
         return np.array(
             [self.omega_e, self.zeta_e, self.delta_e_min, self.delta_e_max, self.delta_e_rate_max,
-             self.omega_phi, self.zeta_phi, self.phi_min, self.phi_max, self.phi_rate_max]
+             self.omega_phi, self.zeta_phi, self.phi_min, self.phi_max, self.phi_rate_max,
+             float(self.phi_choke_limit), self.phi_choke_margin]
         )  # fmt: skip
+
+
+N_AP = 12
+"""Length of :meth:`ActuatorParams.to_array`."""
 
 
 @kernel(inline=True)

@@ -35,8 +35,8 @@ import numpy as np
 from ahv._jit import kernel
 from ahv.constants import G0, R_EARTH_US76
 from ahv.errors import NONFINITE, OK, ConfigError
-from ahv.forces.model import design_forces_kernel, forces_rates_kernel
-from ahv.table.kernels import design_lookup_kernel, table_lookup_kernel
+from ahv.forces.model import choking_limit_kernel, design_forces_kernel, forces_rates_kernel
+from ahv.table.kernels import choke_lookup_kernel, design_lookup_kernel, table_lookup_kernel
 
 STATE_NAMES = ("V", "alpha", "q", "h", "theta", "eta_f", "eta_f_dot", "eta_a", "eta_a_dot")
 STATE_UNITS = ("m/s", "rad", "rad/s", "m", "rad", "-", "1/s", "-", "1/s")
@@ -110,6 +110,22 @@ def forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, tab_choke, dia
     mom *= dp[DP.K_M]
     thrust *= dp[DP.K_T]
     return k * lift, k * drag, k * mom, k * thrust, k * n_f, k * n_a, st
+
+
+@kernel
+def choke_limit_at(x, fp, dp, tab_start, tab_step, tab_n, tab_choke):
+    """(Phi_choke, status): the combustor's thermal-choking limit at ``x`` from the plant's force source.
+
+    The table's interpolated limit (:func:`ahv.table.choke_lookup_kernel`, the value its lookup refuses
+    states at) or the direct model's (:func:`ahv.forces.model.choking_limit_kernel`); it depends on h, V,
+    alpha and eta_f only (model notes §3.2). Not scaled by the Eq. (59) factors, which act on the forces.
+    """
+    if dp[DP.FORCE_SOURCE] > 0.5:
+        return choke_lookup_kernel(
+            x[S.H], x[S.V], x[S.ALPHA], x[S.ETA_F], tab_start, tab_step, tab_n, tab_choke,
+            int(dp[DP.TABLE_POLICY]),
+        )  # fmt: skip
+    return choking_limit_kernel(x[S.H], x[S.V], x[S.ALPHA], x[S.ETA_F], fp)
 
 
 @kernel

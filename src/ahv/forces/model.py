@@ -35,6 +35,7 @@ from ahv.errors import (
     NONFINITE,
     OK,
     ConfigError,
+    ThermalChokingError,
     raise_for_status,
 )
 from ahv.forces.geometry import vehicle_geometry
@@ -1091,7 +1092,11 @@ class ForceModel:
                 f"-5000 m, phi >= 0)",
                 ABOVE_RANGE: f"input above the model's range at {state} (altitude <= 86000 m)",
             }
-            raise_for_status(status, "forces", {}, messages)
+            try:
+                raise_for_status(status, "forces", {}, messages)
+            except ThermalChokingError as exc:  # name what left its range (EnvelopeError.detail)
+                exc.variable, exc.value, exc.valid_range = "phi", float(phi), (0.0, float(diag[D.PHI_CHOKE]))
+                raise
         detail = (
             {name: float(diag[member]) for name, member in D.__members__.items()} if diagnostics else None
         )

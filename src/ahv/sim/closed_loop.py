@@ -36,8 +36,8 @@ import numpy as np
 from ahv._jit import kernel
 from ahv.control.compiled import controller_step
 from ahv.control.interface import N_R, N_Y, R, Y
-from ahv.dynamics.actuators import actuator_rhs_kernel
-from ahv.dynamics.eom import N_STATES, S, forces_at, rhs_kernel
+from ahv.dynamics.actuators import N_AP, actuator_rhs_kernel
+from ahv.dynamics.eom import N_STATES, S, choke_limit_at, forces_at, rhs_kernel
 from ahv.errors import DIVERGED, NONFINITE, OK
 from ahv.table.kernels import CORNER_CACHE_SIZE
 
@@ -131,6 +131,24 @@ def rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, tc, acc, k
     for i in range(N_Z):
         z[i] += dt / 6.0 * acc[i]
     return OK
+
+
+@kernel(inline=True)
+def throttle_limit(z, fp, dp, ap, ts, tst, tn, tc):
+    """The throttle's upper position limit at state ``z``: ``min(phi_max, (1 - margin) Phi_choke)``.
+
+    Paper Table 5's "throttle thermally choked limitation" (:mod:`ahv.dynamics.actuators`): the constant
+    ``ap[8]`` = 0.55, lowered to the combustor's choking limit from the plant's force source less the
+    margin ``ap[11]`` when ``ap[10]`` is set, never below the lower limit ``ap[7]``. Where the source has
+    no limit (never chokes: inf; a table without one, schema 1; a state it rejects for another reason,
+    which then stops the run at the force evaluation), the constant.
+    """
+    hi = ap[8]
+    if ap[10] > 0.5:
+        pc, st = choke_limit_at(z, fp, dp, ts, tst, tn, tc)
+        if st == OK and math.isfinite(pc):
+            hi = min(hi, max((1.0 - ap[11]) * pc, ap[7]))
+    return hi
 
 
 @kernel(inline=True)
@@ -252,7 +270,7 @@ def run_steps(
                 or abs(z[S.ETA_A]) > DIVERGENCE_BOUNDS[3]
             ):
                 return rows, DIVERGED, step
-            phi_limit = ap[8]
+            phi_limit = throttle_limit(z, fp, dp, ap, ts, tst, tn, tc)
             _inputs(step, dt, z, pre, decay, bases, v_prof, a_prof, h_prof, tau_pre, phi_limit, flex, y, r)
             if step % period == 0:
                 if kind == EXTERNAL:
@@ -262,7 +280,7 @@ def run_steps(
                 if st != OK:
                     return rows, st, step
         ready = False
-        for i in range(10):  # the throttle's position limit of this step (held over it)
+        for i in range(N_AP):  # the throttle's position limit of this step (held over it)
             apw[i] = ap[i]
         apw[8] = y[Y.PHI_MAX]
         if step % save_every == 0:
@@ -312,7 +330,7 @@ class Workspace:
         self.y = np.zeros(N_Y)
         self.r = np.zeros(N_R)
         self.cdot = np.zeros(self.n_c)
-        self.apw = np.zeros(10)
+        self.apw = np.zeros(N_AP)
         self.k1 = np.empty(N_Z)
         self.k2 = np.empty(N_Z)
         self.zt = np.empty(N_Z)

@@ -25,8 +25,11 @@ final command, ``Delta = y_f - y0`` the commanded change):
 * **control effort** = total actuator travel, int |rate| dt: ``delta_e_effort`` [rad] from ``delta_e_dot``,
   ``phi_effort`` [-] from ``phi_dot`` (the sum of ``|diff(position)|`` when the rate channel is absent).
 * **saturation time**: total time at a position limit of paper Table 5 (``|pos - limit| <= 1e-6``:
-  ``delta_e`` at +-30 deg, ``Phi`` at 0 or 0.55) and at a rate limit (``|rate| >= 0.995 rate_max``:
-  100 deg/s, 5 /s); each sample counts for the interval to the next one (sample-and-hold).
+  ``delta_e`` at +-30 deg, ``Phi`` at 0 or at its upper limit -- the ``phi_limit`` channel where the result
+  has it: 0.55 or the thermal-choking limit, whichever is lower at that sample; else 0.55) and at a rate
+  limit (``|rate| >= 0.995 rate_max``: 100 deg/s, 5 /s); each sample counts for the interval to the next
+  one (sample-and-hold). ``phi_choke_limited_time_s``: the time the throttle's upper limit is the choking
+  limit (``phi_limit`` below 0.55), whether or not Phi is at it.
 * **flexible coordinates**: ``eta_*_peak`` = max |eta - eta(t0)|; ``eta_*_oscillatory_energy`` =
   int (eta - LP(eta))^2 dt [s], with LP a zero-phase (forward-backward) 2nd-order Butterworth low-pass at
   ``eta_cutoff_hz`` (0.5 Hz: well below the first bending modes, ~3-5 Hz, and above the rigid-body and
@@ -78,6 +81,11 @@ __all__ = ["METRIC_UNITS", "POSITION_TOLERANCE", "RATE_TOLERANCE", "compute_metr
 
 POSITION_TOLERANCE = 1e-6
 """Absolute tolerance [rad, or - for Phi] for "at a position limit"."""
+MOVING_LIMIT_TOLERANCE = 1e-3
+"""Tolerance [-] for "Phi at its upper limit" while that limit is the choking limit (below 0.55), which moves
+with the flight state: the second-order actuator follows a limit rising at rate r with a lag of
+2 zeta / omega r (0.32 s x r at Table 5's omega = 6.2, zeta = 1; ~2e-4 in fig3 from M 6 / 24 km, where the
+limit rises 6e-4 /s), so 1e-3 covers limit rates up to ~3e-3 /s."""
 RATE_TOLERANCE = 0.005
 """Relative tolerance for "at a rate limit": ``|rate| >= (1 - RATE_TOLERANCE) rate_max``."""
 
@@ -101,6 +109,7 @@ METRIC_UNITS: dict[str, str] = {
     "phi_saturation_time_s": "s",
     "delta_e_rate_saturation_time_s": "s",
     "phi_rate_saturation_time_s": "s",
+    "phi_choke_limited_time_s": "s",
     "eta_f_peak": "-",
     "eta_a_peak": "-",
     "eta_f_oscillatory_energy": "s",
@@ -313,8 +322,14 @@ def compute_metrics(
     ):
         pos, rate = _channel(result, name), _channel(result, f"{name}_dot")
         out[f"{name}_effort"] = _effort(t, pos, rate)
+        tol_hi = POSITION_TOLERANCE
+        if name == "phi" and _channel(result, "phi_limit") is not None:  # the moving upper limit
+            hi = _channel(result, "phi_limit")
+            choked = hi < act.phi_max - POSITION_TOLERANCE
+            out["phi_choke_limited_time_s"] = _time_where(t, choked)
+            tol_hi = np.where(choked, MOVING_LIMIT_TOLERANCE, POSITION_TOLERANCE)
         if pos is not None:
-            at_limit = (np.abs(pos - lo) <= POSITION_TOLERANCE) | (np.abs(pos - hi) <= POSITION_TOLERANCE)
+            at_limit = (np.abs(pos - lo) <= POSITION_TOLERANCE) | (np.abs(pos - hi) <= tol_hi)
             out[f"{name}_saturation_time_s"] = _time_where(t, at_limit)
         if rate is not None:
             out[f"{name}_rate_saturation_time_s"] = _time_where(

@@ -65,6 +65,7 @@ from ahv.control.ptsmc import LOOPS, PTSMCConfig
 from ahv.control.ptsmc_plus import PTSMCPlusConfig, check_scenario
 from ahv.control.smc import GAIN_FIELDS, GAIN_RANGES
 from ahv.control.user import PythonControllerConfig
+from ahv.dynamics.actuators import ActuatorParams
 from ahv.errors import ConfigError
 from ahv.tomlfiles import builtin_files, read_builtin_or_file
 from ahv.tomlfiles import format_validation_error as _format_validation_error
@@ -339,6 +340,26 @@ class Plant(_Model):
         return (self.mass_factor, self.inertia_factor, self.density_factor) != (1.0, 1.0, 1.0)
 
 
+class Actuators(_Model):
+    """The throttle's upper limit in the loop (:class:`ahv.dynamics.actuators.ActuatorParams`; the other
+    actuator values are paper Table 5's).
+
+    With ``phi_choke_limit`` (default) the throttle's position limit is ``min(0.55, (1 - phi_choke_margin)
+    Phi_choke(state))``, the combustor's thermal-choking limit at the current flight state from the plant's
+    force source: a controller that asks for more Phi than the engine can burn saturates the throttle.
+    ``false`` keeps the constant 0.55; a state past choking then ends the run (status ``envelope``).
+    """
+
+    phi_choke_limit: bool = True
+    phi_choke_margin: float = Field(
+        0.02, ge=0.0, lt=0.5, description="Fraction of Phi_choke kept free below the choking limit [-]."
+    )
+
+    def params(self) -> ActuatorParams:
+        """Paper Table 5's actuators with this throttle limit."""
+        return ActuatorParams(phi_choke_limit=self.phi_choke_limit, phi_choke_margin=self.phi_choke_margin)
+
+
 class InitialOffset(_Model):
     """Offsets added to the trimmed initial state (Monte Carlo dispersions)."""
 
@@ -378,9 +399,9 @@ class Scenario(_Model):
         velocity reference and an altitude hold, beyond the paper,
         :class:`ahv.control.ptsmc_plus.PTSMCPlusConfig`) or ``"python"`` (a user's class,
         :class:`ahv.control.user.PythonControllerConfig`).
-    commands, perturbation, disturbance, plant, initial_offset
+    commands, perturbation, disturbance, plant, initial_offset, actuators
         See :class:`Commands`, :class:`Perturbation`, :class:`Disturbance`, :class:`Plant`,
-        :class:`InitialOffset`.
+        :class:`InitialOffset`, :class:`Actuators` (the throttle's thermal-choking limit).
     calibration : str, optional
         Calibration of the plant (and of the controller's design model): a shipped name such as
         ``"chen2020-matched"`` or the path of a TOML file with a ``[calibration]`` table
@@ -402,6 +423,7 @@ class Scenario(_Model):
     disturbance: Disturbance = Disturbance()
     plant: Plant = Plant()
     initial_offset: InitialOffset = InitialOffset()
+    actuators: Actuators = Actuators()
     calibration: str | None = Field(None, min_length=1)
 
     @field_validator("calibration")

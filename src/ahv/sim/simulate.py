@@ -12,6 +12,7 @@ import math
 import sys
 import threading
 import time
+from typing import Any
 
 import numpy as np
 
@@ -26,7 +27,6 @@ from ahv.control.interface import (
 )
 from ahv.control.user import check_controller
 from ahv.dynamics import DynamicModel
-from ahv.dynamics.actuators import ActuatorParams
 from ahv.dynamics.eom import DP, N_STATES, S
 from ahv.errors import DIVERGED, NONFINITE, OK, STATUS_NAMES, ConfigError
 from ahv.sim.closed_loop import (
@@ -171,6 +171,25 @@ def _python_loop(ctrl, args, ws, names_y, flex, n_diag, dt):
         resume = True
 
 
+def _envelope_exit(fm, table, states) -> tuple[str, dict[str, Any]]:
+    """(message, detail) of the first of ``states`` (13-vectors: plant + actuators) that the plant's force
+    source rejects, re-evaluated in Python (:meth:`ahv.table.ForceTable.lookup` or
+    :meth:`ahv.forces.model.ForceModel.evaluate`); ``detail`` is :meth:`ahv.errors.EnvelopeError.detail`
+    (the variable, its value, its valid range). ``("", {})`` when none is rejected (e.g. the controller's
+    design model left its table at a state the plant accepts)."""
+    from ahv.errors import EnvelopeError, InputError
+
+    for z in states:
+        args = (z[S.H], z[S.V], z[S.ALPHA], z[S.ETA_F], z[S.ETA_A], z[N_STATES], z[N_STATES + 2])
+        try:
+            (table.lookup if table is not None else fm.evaluate)(*(float(a) for a in args))
+        except EnvelopeError as exc:
+            return str(exc), exc.detail()
+        except InputError as exc:
+            return str(exc), {}
+    return "", {}
+
+
 def simulate(scenario, *, force_model=None, table=None, controller=None, progress: bool = False):
     """Run ``scenario`` (a :class:`~ahv.sim.scenario.Scenario`); return a :class:`~ahv.sim.results.SimResult`.
 
@@ -232,7 +251,7 @@ def simulate(scenario, *, force_model=None, table=None, controller=None, progres
         kind, period, cp, c0, ctrl_names, ctrl_units, flex = _controller_arrays(ctrl, setup)
         if kind == EXTERNAL:
             ctrl.reset(op)
-        act = ActuatorParams()
+        act = scenario.actuators.params()
         z0 = np.zeros(N_Z)
         z0[:N_STATES] = op.x
         z0[N_STATES], z0[N_STATES + 2] = op.u
@@ -275,6 +294,7 @@ def simulate(scenario, *, force_model=None, table=None, controller=None, progres
             rows, status, step, error = _python_loop(ctrl, loop_args, ws, names_y, flex, n_diag, dt)
         else:
             rows, status, step = run_steps(*head, False, *state, 0, 0, *rest, *ws.arrays(), out)
+    info_exit: dict[str, Any] = {}
     if error:
         kind_s, message = "error", error
     elif status == OK:
@@ -285,7 +305,11 @@ def simulate(scenario, *, force_model=None, table=None, controller=None, progres
             NONFINITE: "a state or a control became non-finite",
             DIVERGED: "the state left the divergence bounds (|dV| > 50 % V0, |d alpha| > 8 deg, |q| > 1 "
             "rad/s or |eta| > 30)",
-        }.get(status, "the state left the force model's or table's valid range")
+        }.get(status, "")
+        if not why:  # an envelope exit: re-evaluate the run's last states to name what left its range
+            why, exit_detail = _envelope_exit(fm, tab, (z, ws.zt))
+            info_exit = {"t_s": step * dt, "status": STATUS_NAMES.get(status, str(status)), **exit_detail}
+            why = why or "the state left the force model's or table's valid range"
         message = f"run stopped at t = {step * dt:.3f} s ({STATUS_NAMES.get(status, status)}): {why}"
     t = np.arange(rows) * save_every * dt
     names = BASE_CHANNELS + ctrl_names
@@ -297,5 +321,7 @@ def simulate(scenario, *, force_model=None, table=None, controller=None, progres
         "force_source": scenario.force_source,
         "controller": getattr(ctrl, "name", type(ctrl).__name__),
     }
+    if info_exit:
+        info["envelope_exit"] = info_exit | {"message": message}
     units = dict(zip(names, BASE_CHANNEL_UNITS + ctrl_units, strict=True))
     return SimResult(t, channels, units, kind_s, message, scenario, info)

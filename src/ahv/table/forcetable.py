@@ -340,11 +340,17 @@ class ForceTable:
                     raise EnvelopeError(
                         f"{function}: {axis}={coords[k]:.6g}{extra} is {side} the table axis "
                         f"{axis!r} range [{lo:.6g}, {hi:.6g}]{unit} at {where}; the table "
-                        f"does not extrapolate (policy='clip' clamps to the edge)"
+                        f"does not extrapolate (policy='clip' clamps to the edge)",
+                        variable=axis,
+                        value=float(coords[k]),
+                        valid_range=(float(lo), float(hi)),
                     )
             raise EnvelopeError(
                 f"{function}: altitude_m={h:.6g} is outside the US-1976 range "
-                f"[{Z_MIN_M:g}, {Z_MAX_M:g}] m needed to convert velocity to Mach ({where})"
+                f"[{Z_MIN_M:g}, {Z_MAX_M:g}] m needed to convert velocity to Mach ({where})",
+                variable="altitude_m",
+                value=float(h),
+                valid_range=(Z_MIN_M, Z_MAX_M),
             )
         if status == CHOKED and self.choke.size:
             limit, st = choke_lookup_kernel(*state[:4], self.start, self.step, self.n, self.choke, flag)
@@ -352,7 +358,10 @@ class ForceTable:
                 raise ThermalChokingError(
                     f"{function}: phi={state[6]:.6g} is at or above the thermal-choking limit "
                     f"phi_choke={limit:.6g} of the combustor, interpolated from the table at {where} (valid "
-                    f"range 0 <= phi < phi_choke)"
+                    f"range 0 <= phi < phi_choke)",
+                    variable="phi",
+                    value=float(state[6]),
+                    valid_range=(0.0, float(limit)),
                 )
         if status == CHOKED:
             bad = self._nan_corner_status(coords, flag)

@@ -1,0 +1,208 @@
+"""Off the design point (issue 13): the throttle's thermal-choking limit in the loop, runs on the default
+table at other flight conditions and commands, and envelope exits that name what left its range.
+
+References: the direct first-principles forces (``force_source = "direct"``) are the independent oracle of
+the table runs; the choking limit is recomputed from the saved states with ``ForceModel.phi_choke``
+(``choking_limit_kernel``, tested against an independent Rayleigh root in tests/test_choking_limit.py).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from ahv.dynamics.actuators import N_AP, ActuatorParams
+from ahv.errors import ConfigError, EnvelopeError, ThermalChokingError
+from ahv.forces.model import ForceModel
+from ahv.sim.metrics import compute_metrics
+from ahv.sim.scenario import Scenario, load_scenario
+from ahv.sim.simulate import simulate
+from ahv.table import cached_table
+from ahv.units import DEG
+
+MODEL = ForceModel()
+
+
+def changed(name, **fields):
+    """The built-in scenario ``name`` with top-level fields replaced, validated again."""
+    return Scenario.model_validate({**load_scenario(name).model_dump(), **fields})
+
+
+def negative_steps(**fields):
+    """fig3 with dV = -50 m/s and dalpha = -1 deg (issue 13: stopped at 57.7 s on the former table)."""
+    commands = {
+        "velocity": [{"type": "step", "time_s": 0.0, "delta_m_s": -50.0}],
+        "alpha": [{"type": "step", "time_s": 0.0, "delta_deg": -1.0}],
+    }
+    return changed("fig3", commands=commands, **fields)
+
+
+@pytest.fixture(scope="module")
+def table():
+    return cached_table(MODEL)
+
+
+def _max_diff(a, b, channel):
+    assert a.t.size == b.t.size
+    return float(np.max(np.abs(a.channels[channel] - b.channels[channel])))
+
+
+# --- the throttle's choking limit ----------------------------------------------------------------------
+def test_actuator_params_choke_fields():
+    act = ActuatorParams()
+    assert act.phi_choke_limit and act.phi_choke_margin == 0.02
+    ap = act.to_array()
+    assert ap.size == N_AP and ap[10] == 1.0 and ap[11] == 0.02
+    assert ActuatorParams(phi_choke_limit=False).to_array()[10] == 0.0
+    for bad in (-0.01, 0.5, math.nan):
+        with pytest.raises(ConfigError, match="phi_choke_margin"):
+            ActuatorParams(phi_choke_margin=bad)
+
+
+def test_scenario_actuators_section_round_trips():
+    s = changed("fig3", actuators={"phi_choke_limit": False, "phi_choke_margin": 0.05})
+    assert Scenario.from_toml_string(s.to_toml()) == s
+    assert s.actuators.params() == ActuatorParams(phi_choke_limit=False, phi_choke_margin=0.05)
+    text = s.to_toml().replace("phi_choke_margin = 0.05", "phi_choke_margin = 0.7")
+    with pytest.raises(ConfigError, match="phi_choke_margin"):
+        Scenario.from_toml_string(text)
+
+
+@pytest.fixture(scope="module")
+def m6_direct():
+    """fig3's commands from the M 6 / 24 km trim: the controller asks for Phi ~ 0.87, the engine chokes at
+    ~0.5 (below the actuator's 0.55)."""
+    return simulate(changed("fig3", force_source="direct", flight={"mach": 6.0, "altitude_m": 24_000.0}))
+
+
+def test_throttle_saturates_at_the_choking_limit_instead_of_stopping(m6_direct):
+    r = m6_direct
+    assert r.status == "ok", r.message
+    c = r.channels
+    limit = c["phi_limit"]
+    assert np.all(c["phi"] <= limit + 1e-12)  # the position never passes the moving limit
+    # the limit is min(0.55, 0.98 Phi_choke(h, V, alpha, eta_f)) of the saved state, recomputed in Python
+    for i in range(0, r.t.size, 997):
+        pc = MODEL.phi_choke(c["h"][i], c["V"][i], c["alpha"][i], c["eta_f"][i])
+        assert limit[i] == pytest.approx(min(0.55, 0.98 * pc), rel=1e-12)
+    assert limit.min() < 0.5 and np.max(c["phi_cmd"] - limit) > 0.3  # asked for far more than it can burn
+    m = compute_metrics(r)
+    assert m["phi_choke_limited_time_s"] == pytest.approx(100.0, abs=0.02)  # Phi_choke < 0.56 throughout
+    assert 40.0 < m["phi_saturation_time_s"] < 60.0  # on the limit until V nears its command
+    assert m["phi_cmd_excess_time_s"] > 40.0
+    assert abs(m["final_V_error_m_s"]) < 1.0  # still tracks (the climb raises the limit to ~0.52)
+
+
+def test_without_the_choking_limit_the_run_stops_and_names_phi():
+    s = changed(
+        "fig3",
+        force_source="direct",
+        duration_s=10.0,
+        flight={"mach": 6.0, "altitude_m": 24_000.0},
+        actuators={"phi_choke_limit": False},
+    )
+    r = simulate(s)
+    assert r.status == "envelope"
+    assert "thermal-choking limit" in r.message and "run stopped at t = " in r.message
+    exit_ = r.info["envelope_exit"]
+    assert exit_["variable"] == "phi" and exit_["valid_range"][0] == 0.0
+    assert exit_["value"] >= exit_["valid_range"][1]  # Phi at or past the limit
+    assert r.t.size > 0  # the rows before the stop are kept
+
+
+def test_throttle_limit_on_the_table_is_the_tables_limit(table):
+    r = simulate(changed("fig3", duration_s=20.0, flight={"mach": 6.0, "altitude_m": 24_000.0}), table=table)
+    assert r.status == "ok", r.message
+    c = r.channels
+    for i in range(0, r.t.size, 199):
+        pc = table.phi_choke(c["h"][i], c["V"][i], c["alpha"][i], c["eta_f"][i])
+        assert c["phi_limit"][i] == pytest.approx(min(0.55, 0.98 * pc), rel=1e-12)
+    assert np.all(c["phi"] <= c["phi_limit"] + 1e-12)
+
+
+def test_design_point_keeps_the_constant_limit(table):
+    """At M 8 / 26 km Phi_choke > 0.7, so the limit stays 0.55 and fig3 is unchanged by the choking limit."""
+    short = changed("fig3", duration_s=5.0)
+    on = simulate(short, table=table)
+    off = simulate(short.model_copy(update={"actuators": short.actuators.model_copy(
+        update={"phi_choke_limit": False})}), table=table)  # fmt: skip
+    assert np.all(on.channels["phi_limit"] == 0.55)
+    for name in ("V", "alpha", "phi", "eta_f"):
+        np.testing.assert_array_equal(on.channels[name], off.channels[name])  # the same compiled loop
+
+
+# --- the default table off the design point, against the direct forces -----------------------------------
+def test_table1_second_condition_runs_on_the_table(table):
+    """Issue 13: fig3's commands from M 6.5 / 24 km stopped after 0.34 s on the former table ("thermal
+    choking"); within 1 m/s and 0.05 deg of the direct forces now."""
+    s = changed("fig3", flight={"mach": 6.5, "altitude_m": 24_000.0})
+    tab, direct = simulate(s, table=table), simulate(s.model_copy(update={"force_source": "direct"}))
+    assert tab.status == "ok" and direct.status == "ok", (tab.message, direct.message)
+    assert _max_diff(tab, direct, "V") < 1.0
+    assert _max_diff(tab, direct, "alpha") < 0.05 * DEG
+
+
+def test_negative_steps_run_on_the_table(table):
+    """Issue 13: dV = -50 m/s, dalpha = -1 deg stopped at t = 57.7 s (eta_a = 8, the former axis end)."""
+    s = negative_steps()
+    tab, direct = simulate(s, table=table), simulate(s.model_copy(update={"force_source": "direct"}))
+    assert tab.status == "ok" and direct.status == "ok", (tab.message, direct.message)
+    assert tab.channels["eta_a"].max() > 8.0 and tab.channels["h"].min() < 20_500.0  # beyond the former box
+    assert _max_diff(tab, direct, "V") < 1.0
+    assert _max_diff(tab, direct, "alpha") < 0.05 * DEG
+
+
+@pytest.mark.parametrize("name", ["fig2a", "fig2b", "fig2c"])
+def test_fig2_runs_on_the_table(table, name):
+    s = load_scenario(name)
+    assert s.force_source == "table"
+    tab, direct = simulate(s, table=table), simulate(s.model_copy(update={"force_source": "direct"}))
+    assert tab.status == "ok" and direct.status == "ok", (tab.message, direct.message)
+    assert _max_diff(tab, direct, "V") < 1.0
+    assert _max_diff(tab, direct, "alpha") < 0.05 * DEG
+
+
+# --- envelope exits that say what left which range ------------------------------------------------------
+def _too_fast(**fields):
+    """M 10.8 / 30 km plus 100 m/s: Mach 11.13, past the table's Mach axis (4-11) at t = 0."""
+    return changed(
+        "fig3", flight={"mach": 10.8, "altitude_m": 30_000.0}, initial_offset={"V_m_s": 100.0},
+        duration_s=2.0, **fields,
+    )  # fmt: skip
+
+
+def test_envelope_exit_names_the_axis_value_and_range(table):
+    r = simulate(_too_fast(), table=table)
+    assert r.status == "envelope"
+    assert "mach=11.13" in r.message and "'mach' range [4, 11]" in r.message and "t = 0.000 s" in r.message
+    exit_ = r.info["envelope_exit"]
+    assert exit_["variable"] == "mach" and exit_["valid_range"] == [4.0, 11.0] and exit_["t_s"] == 0.0
+    assert exit_["value"] == pytest.approx((10.8 * 301.7089 + 100.0) / 301.7089, rel=1e-4)
+
+
+def test_table_errors_carry_the_detail(table):
+    a = 301.7089  # US-1976 speed of sound at 30 km [m/s] (Table I of NOAA-S/T 76-1562: 301.71)
+    with pytest.raises(EnvelopeError) as info:
+        table.lookup(30_000.0, 11.5 * a, 2.0 * DEG, 0.0, 0.0, 0.0, 0.2)
+    assert info.value.detail()["variable"] == "mach" and info.value.detail()["valid_range"] == [4.0, 11.0]
+    with pytest.raises(ThermalChokingError) as info:
+        MODEL.evaluate(24_000.0, 6.0 * 297.6, 2.0 * DEG, 0.0, 0.0, 0.0, 0.9)
+    d = info.value.detail()
+    assert d["variable"] == "phi" and d["value"] == 0.9 and 0.4 < d["valid_range"][1] < 0.9
+
+
+def test_cli_simulate_json_reports_the_envelope_exit(tmp_path):
+    path = tmp_path / "too-fast.toml"
+    path.write_text(_too_fast().to_toml())
+    cmd = [sys.executable, "-m", "ahv", "simulate", str(path), "--json", "--out", str(tmp_path / "out")]
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 3, res.stderr
+    assert "Traceback" not in res.stderr and "mach=11.13" in res.stderr
+    data = json.loads(res.stdout)
+    assert data["status"] == "envelope"
+    assert data["envelope_exit"]["variable"] == "mach" and data["envelope_exit"]["valid_range"] == [4.0, 11.0]
