@@ -241,9 +241,10 @@ def test_controller_raising_in_the_cli_exits_3_and_saves_the_partial_result(tmp_
 
 
 # --- the LQR baseline ---------------------------------------------------------------------------------------
+@pytest.mark.parametrize("source", ["direct", "table"])
 @pytest.mark.parametrize("name", ["fig3", "fig4"])
-def test_lqr_runs_and_tracks(name):
-    r = simulate(load_scenario(name).model_copy(update={"force_source": "direct"}), controller=LQRConfig())
+def test_lqr_runs_and_tracks(name, source):
+    r = simulate(load_scenario(name).model_copy(update={"force_source": source}), controller=LQRConfig())
     assert r.status == "ok", r.message
     m = compute_metrics(r)
     assert abs(r["V"][-1] - r["V_cmd"][-1]) < 1.0
