@@ -217,6 +217,29 @@ def _straddles(table: ForceTable, s: np.ndarray) -> bool:
     return bool(g.start[6] + (cell[4] + 1) * g.step[6] >= limits.min())
 
 
+def test_cell_bounds_of_the_choking_limit_decide_as_the_interpolated_limit(near_choke):
+    """kernel_arrays' choke carries a lower bound per cell after the node limits (a shortcut for Phi below
+    it); the lookup with it gives every status and value of the lookup with the node limits alone, and each
+    bound is the smallest corner of its cell (numpy's min over the 16 corners, independently)."""
+    table = near_choke
+    start, step, n, data, with_bounds = table.kernel_arrays
+    m = table.choke.size
+    assert with_bounds.size == 2 * m and np.array_equal(with_bounds[:m], table.choke, equal_nan=True)
+    c = table.choke.reshape(table.grid.n[:4])
+    rng = np.random.default_rng(11)
+    for _ in range(50):
+        i = [int(rng.integers(0, k - 1)) for k in table.grid.n[:4]]
+        corners = c[i[0] : i[0] + 2, i[1] : i[1] + 2, i[2] : i[2] + 2, i[3] : i[3] + 2]
+        bound = with_bounds[m + np.ravel_multi_index(i, table.grid.n[:4])]
+        assert bound == (-np.inf if np.isnan(corners).any() else corners.min())
+    states = _states_near_the_limit(np.random.default_rng(6), 1000)
+    for s in states:
+        fast = table_lookup_kernel(*s[:7], start, step, n, data, with_bounds, POLICY_ERROR)
+        plain = table_lookup_kernel(*s[:7], start, step, n, data, table.choke, POLICY_ERROR)
+        assert fast[6] == plain[6]
+        np.testing.assert_array_equal(fast[:6], plain[:6])
+
+
 def test_table_near_the_choking_limit(near_choke):
     """Within 0.1 of the choking limit (many states in cells that straddle it): below the limit every
     lookup is finite and as accurate as near trim, above it the table refuses, as the direct model does.

@@ -11,7 +11,7 @@ is beyond its limit (anti-windup). Starting inside the limits, position and rate
 The throttle's upper limit. Table 5 names Phi's upper limit the "throttle thermally choked limitation":
 beyond the combustor's thermal-choking limit Phi_choke the engine has no solution (model notes §3.2), and
 Phi_choke moves with the flight state (h, M, alpha, eta_f). In a closed-loop run the position limit is
-therefore ``min(phi_max, (1 - phi_choke_margin) Phi_choke(state))``, evaluated at every step from the
+therefore ``min(phi_max, (1 - phi_choke_margin) Phi_choke(state))``, evaluated every 10 ms from the
 plant's force source (:func:`ahv.sim.closed_loop.throttle_limit`), so a run asking for more Phi than the
 engine can burn saturates the throttle instead of stopping. ``phi_choke_limit=False`` keeps the constant
 ``phi_max`` (choking then ends a run, as before).

@@ -60,6 +60,10 @@ DIVERGENCE_BOUNDS = (0.5, 8.0 * math.pi / 180.0, 1.0, 30.0)
 """A run has diverged when V leaves (1 -+ 0.5) V0, alpha leaves alpha0 +- 8 deg, |q| > 1 rad/s or |eta| > 30
 (choice: far outside any tracking transient of the paper's commands -- fig3 moves alpha by 1 deg and eta by
 ~3.5 -- and reached before a runaway pitch-up unstarts the engine)."""
+THROTTLE_LIMIT_PERIOD_S = 0.01
+"""Interval [s] at which :func:`run_steps` re-evaluates the throttle's choking limit (held in between).
+Choice: the limit follows h, M, alpha and eta_f, which change by far less than the 2 % margin in 10 ms
+(fig3 from M 6 / 24 km: ~6e-4 per second); at every step it cost ~4 % of a tabulated step."""
 EXTERNAL = -1
 """Controller ``kind`` of a controller outside the kernel (plain Python)."""
 AWAIT = -2
@@ -252,6 +256,8 @@ def run_steps(
         The step reached (``n_steps`` when complete).
     """
     decay = math.exp(-dt / tau_pre) if tau_pre > 0.0 else 0.0
+    limit_every = max(1, int(round(THROTTLE_LIMIT_PERIOD_S / dt)))
+    phi_limit = ap[8]
     n_c = c.size
     n_diag = diag.size
     step = step0
@@ -270,7 +276,8 @@ def run_steps(
                 or abs(z[S.ETA_A]) > DIVERGENCE_BOUNDS[3]
             ):
                 return rows, DIVERGED, step
-            phi_limit = throttle_limit(z, fp, dp, ap, ts, tst, tn, tc)
+            if step % limit_every == 0 or step == step0:  # the limit moves on the flight-state time scale
+                phi_limit = throttle_limit(z, fp, dp, ap, ts, tst, tn, tc)
             _inputs(step, dt, z, pre, decay, bases, v_prof, a_prof, h_prof, tau_pre, phi_limit, flex, y, r)
             if step % period == 0:
                 if kind == EXTERNAL:

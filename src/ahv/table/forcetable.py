@@ -57,6 +57,21 @@ _ENCODING = {"zlib": True, "complevel": 1, "shuffle": True}
 """netCDF4 encoding of each data variable (standard filters; readable by any netCDF4 / HDF5 tool)."""
 
 
+def _with_cell_bounds(choke: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """``choke`` with the per-cell lower bounds of :attr:`ForceTable.kernel_arrays` appended (``choke``
+    unchanged when empty or when an axis has a single node)."""
+    if not choke.size or min(shape) < 2:
+        return choke
+    c = choke.reshape(shape)
+    low = c[:-1, :-1, :-1, :-1].copy()
+    for corner in range(1, 16):
+        s = [slice(1, None) if corner >> (3 - k) & 1 else slice(None, -1) for k in range(4)]
+        low = np.minimum(low, c[tuple(s)])  # NaN propagates
+    bounds = np.full(shape, -np.inf)
+    bounds[:-1, :-1, :-1, :-1] = np.where(np.isnan(low), -np.inf, low)
+    return np.concatenate([choke, bounds.reshape(-1)])
+
+
 class ForceTable:
     """A 7-D force table: uniform axes, node data ``(n_nodes, 6)`` C-contiguous float64, node status, the
     thermal-choking limit, attrs.
@@ -130,7 +145,8 @@ class ForceTable:
         self.step = np.array(grid.step, dtype=np.float64)
         self.n = np.array(grid.n, dtype=np.int64)
         self.choke = choke  # Phi_choke at the (h, M, alpha, eta_f) nodes; empty: from the NaN nodes
-        for arr in (self.data, self.status, self.start, self.step, self.n, self.choke):
+        self._kernel_choke = _with_cell_bounds(choke, grid.n[:4])
+        for arr in (self.data, self.status, self.start, self.step, self.n, self.choke, self._kernel_choke):
             arr.setflags(write=False)
 
     axis_names = AXIS_NAMES
@@ -180,8 +196,13 @@ class ForceTable:
 
     @property
     def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``(start, step, n, data, choke)``: the arguments of :func:`table_lookup_kernel` after the state."""
-        return self.start, self.step, self.n, self.data, self.choke
+        """``(start, step, n, data, choke)``: the arguments of :func:`table_lookup_kernel` after the state.
+
+        ``choke`` is :attr:`choke` followed by a lower bound of the limit per (h, M, alpha, eta_f) cell, at
+        its lowest node's index (the smallest of its 16 corners; -inf where a corner is NaN), with which the
+        lookup kernels skip the interpolation of the limit for a Phi below it.
+        """
+        return self.start, self.step, self.n, self.data, self._kernel_choke
 
     def lookup(
         self,

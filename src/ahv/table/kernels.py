@@ -205,6 +205,21 @@ def _choke_sum(i0, i1, i2, i3, t0, t1, t2, t3, n, choke):
     return r
 
 
+@kernel(inline=True)
+def _at_or_above_limit(phi, i0, i1, i2, i3, t0, t1, t2, t3, n, choke):
+    """``phi >= `` the interpolated choking limit of the cell (:func:`_choke_sum`; False when it is NaN).
+
+    ``choke`` may carry, after the ``m`` node limits, a lower bound per cell (the smallest of its 16
+    corners, -inf where one is NaN; :attr:`ForceTable.kernel_arrays`): the interpolant, a convex
+    combination of the corners, is not below it, so a ``phi`` under it is decided by one load instead of
+    16 (most lookups of a simulation). To the last ulp of the contracted sum the decision is the same.
+    """
+    m = n[0] * n[1] * n[2] * n[3]
+    if choke.size == 2 * m and phi < choke[m + ((i0 * n[1] + i1) * n[2] + i2) * n[3] + i3]:
+        return False
+    return phi >= _choke_sum(i0, i1, i2, i3, t0, t1, t2, t3, n, choke)
+
+
 @kernel
 def _choke_sum_careful(o, c1, c2, c3, t0, t1, t2, t3, choke):
     """:func:`_choke_sum` skipping zero weights: NaN only for a NaN corner of non-zero weight."""
@@ -279,9 +294,10 @@ def table_lookup_kernel(
         Nodes per axis.
     data : ndarray of float64, shape (prod(n), 6), C-contiguous
         Node values, flat index in C order of the axes.
-    choke : ndarray of float64, shape (n[0] n[1] n[2] n[3],) or (0,)
-        The thermal-choking limit Phi_choke at the (altitude, Mach, alpha, eta_f) nodes, C order; empty for a
-        table without it (schema 1: choking read from the NaN nodes).
+    choke : ndarray of float64, shape (m,), (2 m,) or (0,), m = n[0] n[1] n[2] n[3]
+        The thermal-choking limit Phi_choke at the (altitude, Mach, alpha, eta_f) nodes, C order, optionally
+        followed by a lower bound per cell (:attr:`ForceTable.kernel_arrays`); empty for a table without
+        it (schema 1: choking read from the NaN nodes).
     policy : int
         :data:`POLICY_ERROR` (default) or :data:`POLICY_CLIP`.
     cache : ndarray of float64, shape (CORNER_CACHE_SIZE,), optional
@@ -324,7 +340,7 @@ def table_lookup_kernel(
     i6, t6, st = locate(phi, start[6], step[6], n[6], policy)
     if st != OK:
         return nan, nan, nan, nan, nan, nan, st
-    if choke.size > 0 and phi >= _choke_sum(i0, i1, i2, i3, t0, t1, t2, t3, n, choke):
+    if choke.size > 0 and _at_or_above_limit(phi, i0, i1, i2, i3, t0, t1, t2, t3, n, choke):
         return nan, nan, nan, nan, nan, nan, CHOKED  # (a NaN limit compares False: the corners decide)
     u0, w0 = altitude_weights(t0, step[0])
     u1, w1 = mach_weights(t1, start[1] + i1 * step[1], step[1])
@@ -430,7 +446,7 @@ def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, choke,
     ph0_i, ph0_t, st = locate(0.0, start[6], step[6], n[6], policy)
     if st != OK:
         return st
-    if choke.size > 0 and phi >= _choke_sum(i0, i1, i2, i3, t0, t1, t2, t3, n, choke):
+    if choke.size > 0 and _at_or_above_limit(phi, i0, i1, i2, i3, t0, t1, t2, t3, n, choke):
         return CHOKED
     u0, w0 = altitude_weights(t0, step[0])
     u1, w1 = mach_weights(t1, start[1] + i1 * step[1], step[1])
