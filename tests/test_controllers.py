@@ -20,7 +20,7 @@ from ahv.dynamics import DynamicModel
 from ahv.errors import ConfigError
 from ahv.sim.closed_loop import BASE_CHANNELS
 from ahv.sim.metrics import compute_metrics
-from ahv.sim.scenario import load_scenario
+from ahv.sim.scenario import Flight, load_scenario
 from ahv.sim.simulate import simulate
 from ahv.units import DEG
 
@@ -103,6 +103,19 @@ def test_python_loop_reproduces_the_fused_kernel():
     looped = simulate(s, controller=WrappedPaperController(s.dt_s))
     assert looped.status == "ok" and looped.info["controller"] == "WrappedPaperController"
     for name in ("V", "alpha", "q", "eta_f", "delta_e", "phi", "delta_e_cmd", "phi_cmd", "sigma_q"):
+        np.testing.assert_allclose(looped[name], fused[name], rtol=1e-12, atol=1e-15, err_msg=name)
+
+
+def test_python_loop_follows_the_moving_throttle_limit():
+    """From M 6 / 24 km the throttle's limit is the choking limit (0.49-0.52, re-evaluated every 10 ms):
+    the Python loop, called once per sample, must hold the same limit between its evaluations as the fused
+    kernel, or the plant runs past choking."""
+    s = short("fig3", 8.0).model_copy(update={"flight": Flight(mach=6.0, altitude_m=24_000.0)})
+    fused = simulate(s)
+    looped = simulate(s, controller=WrappedPaperController(s.dt_s))
+    assert fused.status == "ok" and looped.status == "ok", looped.message
+    assert fused["phi_limit"].min() < 0.5 and np.max(fused["phi_cmd"] - fused["phi_limit"]) > 0.3
+    for name in ("V", "alpha", "phi", "phi_limit", "phi_cmd", "sigma_q"):
         np.testing.assert_allclose(looped[name], fused[name], rtol=1e-12, atol=1e-15, err_msg=name)
 
 

@@ -257,7 +257,7 @@ def run_steps(
     """
     decay = math.exp(-dt / tau_pre) if tau_pre > 0.0 else 0.0
     limit_every = max(1, int(round(THROTTLE_LIMIT_PERIOD_S / dt)))
-    phi_limit = ap[8]
+    phi_limit = y[Y.PHI_MAX] if resume else ap[8]  # a resumed call holds the limit of its last sample
     n_c = c.size
     n_diag = diag.size
     step = step0
