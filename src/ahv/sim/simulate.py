@@ -28,7 +28,7 @@ from ahv.control.interface import (
 from ahv.control.user import check_controller
 from ahv.dynamics import DynamicModel
 from ahv.dynamics.eom import DP, N_STATES, S
-from ahv.errors import DIVERGED, NONFINITE, OK, STATUS_NAMES, ConfigError
+from ahv.errors import DIVERGED, NONFINITE, OK, STATUS_NAMES, ConfigError, EnvelopeError, InputError
 from ahv.sim.closed_loop import (
     AWAIT,
     BASE_CHANNEL_UNITS,
@@ -177,8 +177,6 @@ def _envelope_exit(fm, table, states) -> tuple[str, dict[str, Any]]:
     :meth:`ahv.forces.model.ForceModel.evaluate`); ``detail`` is :meth:`ahv.errors.EnvelopeError.detail`
     (the variable, its value, its valid range). ``("", {})`` when none is rejected (e.g. the controller's
     design model left its table at a state the plant accepts)."""
-    from ahv.errors import EnvelopeError, InputError
-
     for z in states:
         args = (z[S.H], z[S.V], z[S.ALPHA], z[S.ETA_F], z[S.ETA_A], z[N_STATES], z[N_STATES + 2])
         try:
