@@ -23,7 +23,7 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ahv.control.ahv_loops import C
+from ahv.control.ahv_loops import C, new_work
 from ahv.control.compiled import controller_step
 from ahv.control.interface import N_R, N_Y, R, Y
 from ahv.control.ptsmc import KIND, PaperController
@@ -66,7 +66,7 @@ def solve_ivp_rate(scenario, segment_s: float = 2.0) -> float:
     r[R.V], r[R.ALPHA] = trim["velocity_m_s"] + 50.0, (trim["alpha_deg"] + 1.0) * DEG
     y = np.full(N_Y, np.nan)
     dt = scenario.dt_s
-    work = np.empty((4, 4))
+    work = new_work()
 
     def measure(z):
         y[:5] = z[:5]

@@ -803,32 +803,40 @@ def test_rigid_slice_equals_the_full_table_at_eta_zero(near_trim):
 
 def test_design_lookup_equals_four_lookups_at_eta_zero(coarse):
     """The controller's fused design lookup (one locate, rows (de, phi), (0, phi), (de, 0), (0, 0) of
-    L, D, M, T at eta = 0) equals four separate lookups, on the full table and on its eta = 0 slice."""
-    from ahv.table import design_lookup_kernel
+    L, D, M, T at eta = 0) equals four separate lookups, on the full table and on its eta = 0 slice, without
+    and with a design corner cache (each state twice and then nearby: cache hits after cell changes)."""
+    from ahv.table import design_lookup_kernel, new_design_cache
 
     rng = np.random.default_rng(11)
     g = coarse.grid
-    out = np.empty((4, 4))
+    out, out_c = np.empty((4, 4)), np.empty((4, 4))
     checked = 0
     for table in (coarse, coarse.rigid_slice()):
+        cache = new_design_cache()
         for _ in range(150):
             h = rng.uniform(25_000.0, 30_000.0)
             v = rng.uniform(6.5, 9.5) * us1976_kernel(h)[3]
             alpha, de = np.radians(rng.uniform(-2.0, 6.0)), np.radians(rng.uniform(-20.0, 20.0))
             phi = rng.uniform(g.start[6], 0.5)
-            st = design_lookup_kernel(h, v, alpha, de, phi, *table.kernel_arrays, POLICY_ERROR, out)
-            refs = [
-                table_lookup_kernel(h, v, alpha, 0.0, 0.0, d, p, *table.kernel_arrays, POLICY_ERROR)
-                for d, p in ((de, phi), (0.0, phi), (de, 0.0), (0.0, 0.0))
-            ]
-            bad = [r[-1] for r in refs if r[-1] != OK]
-            if bad:
-                assert st == bad[0]
-                continue
-            assert st == OK
-            np.testing.assert_allclose(out, np.array([r[:4] for r in refs]), rtol=1e-12, atol=1e-9)
-            checked += 1
-    assert checked > 200
+            for dh in (0.0, 0.0, 1.0):
+                st = design_lookup_kernel(h + dh, v, alpha, de, phi, *table.kernel_arrays, POLICY_ERROR, out)
+                st_c = design_lookup_kernel(
+                    h + dh, v, alpha, de, phi, *table.kernel_arrays, POLICY_ERROR, out_c, cache
+                )
+                refs = [
+                    table_lookup_kernel(h + dh, v, alpha, 0.0, 0.0, d, p, *table.kernel_arrays, POLICY_ERROR)
+                    for d, p in ((de, phi), (0.0, phi), (de, 0.0), (0.0, 0.0))
+                ]
+                bad = [r[-1] for r in refs if r[-1] != OK]
+                if bad:
+                    assert st == st_c == bad[0]
+                    continue
+                assert st == st_c == OK
+                ref = np.array([r[:4] for r in refs])
+                np.testing.assert_allclose(out, ref, rtol=1e-12, atol=1e-9)
+                np.testing.assert_allclose(out_c, ref, rtol=1e-12, atol=1e-9)
+                checked += 1
+    assert checked > 600
     v = 8.0 * us1976_kernel(26_000.0)[3]
     assert design_lookup_kernel(26_000.0, v, np.nan, 0.1, 0.2, *coarse.kernel_arrays, 0, out) != OK
     assert design_lookup_kernel(90_000.0, v, 0.01, 0.1, 0.2, *coarse.kernel_arrays, 0, out) != OK

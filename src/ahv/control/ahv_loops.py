@@ -23,11 +23,14 @@ from __future__ import annotations
 import math
 from enum import IntEnum
 
+import numpy as np
+
 from ahv._jit import kernel
 from ahv.control.interface import R, Y
 from ahv.control.smc import surface_rate, tsmc_control
 from ahv.dynamics.eom import DP, design_forces_at
 from ahv.errors import NONFINITE, OK
+from ahv.table.kernels import DESIGN_CACHE_SIZE
 
 CP = IntEnum(
     "CP",
@@ -56,6 +59,16 @@ class C(IntEnum):
 
 
 N_C = len(C)
+WORK_SHAPE = (4 + -(-DESIGN_CACHE_SIZE // 4), 4)
+"""Shape of a controller's design-model work array: four rows of forces, then a design-lookup corner cache
+(:func:`ahv.table.new_design_cache`) in rows of four."""
+
+
+def new_work() -> np.ndarray:
+    """A work array of :data:`WORK_SHAPE` for :func:`design_terms`, its corner cache empty."""
+    return np.full(WORK_SHAPE, -1.0)
+
+
 CHANNELS = ("q_c", "q_cmd", "sigma_V", "sigma_alpha", "sigma_q", "l2_hat_alpha", "d_hat_alpha", "d_hat_q")
 """Internal signals :func:`controller_kernel` saves into every result row, in order."""
 CHANNEL_UNITS = ("rad/s", "rad/s", "m/s", "rad", "rad/s", "-", "rad/s", "-")
@@ -87,8 +100,9 @@ def design_terms(y, cp, fp, dpd, ts, tst, tn, td, tc, work):
         Controller parameters (:class:`CP`; the secant floors are read).
     fp, dpd, ts, tst, tn, td, tc : ndarray
         Force parameters, design-model dynamics parameters and its force-table arrays.
-    work : ndarray (4, 4)
-        Scratch for the four rows of forces.
+    work : ndarray (4, 4) or :data:`WORK_SHAPE`
+        Scratch: rows 0-3 the four rows of forces; the rows below them, when present, the design lookup's
+        corner cache (:func:`new_work`), which keeps the cell's corners from sample to sample.
 
     Returns
     -------
@@ -105,7 +119,8 @@ def design_terms(y, cp, fp, dpd, ts, tst, tn, td, tc, work):
     de = _guard(y[Y.DELTA_E], cp[CP.DE_SECANT_MIN])
     ph = _guard(y[Y.PHI], cp[CP.PHI_SECANT_MIN])
     # rows (de, ph), (0, ph), (de, 0), (0, 0); y has the plant state's indices for V, alpha, q, h
-    st = design_forces_at(y, de, ph, fp, dpd, ts, tst, tn, td, tc, work)
+    cache = work[4:].reshape(work[4:].size)  # empty for a (4, 4) work array: the lookup runs uncached
+    st = design_forces_at(y, de, ph, fp, dpd, ts, tst, tn, td, tc, work, cache)
     if st != OK:
         return st, 0.0, 0.0, 0.0, 0.0, 0.0
     m, iy, g = dpd[DP.M], dpd[DP.IY], dpd[DP.G]
@@ -201,8 +216,8 @@ def controller_kernel(t, y, r, first, cp, c, cdot, cmd, diag, fp, dpd, ts, tst, 
         Force parameters and the *design-model* dynamics parameters (rigid, nominal).
     ts, tst, tn, td, tc : ndarray
         The design model's force-table arrays (empty with the direct source).
-    work : ndarray (4, 4)
-        Scratch for the design-model forces.
+    work : ndarray (4, 4) or :data:`WORK_SHAPE`
+        Scratch for the design-model forces (and its corner cache, :func:`design_terms`).
 
     Returns
     -------

@@ -52,7 +52,7 @@ def controller_step(kind, t, y, r, first, cp, c, cdot, cmd, diag, fp, dpd, ts, t
         ``(delta_e_cmd, phi_cmd)`` and the saved channels.
     fp, dpd, ts, tst, tn, td, tc, work : ndarray
         The rigid design model (force parameters, dynamics parameters, force-table arrays) and scratch, for a
-        controller that evaluates it.
+        controller that evaluates it (:func:`ahv.control.ahv_loops.new_work`: kept from sample to sample).
 
     Returns
     -------

@@ -129,18 +129,21 @@ def choke_limit_at(x, fp, dp, tab_start, tab_step, tab_n, tab_choke):
 
 
 @kernel
-def design_forces_at(x, delta_e, phi, fp, dp, tab_start, tab_step, tab_n, tab_data, tab_choke, out):
+def design_forces_at(
+    x, delta_e, phi, fp, dp, tab_start, tab_step, tab_n, tab_data, tab_choke, out, cache=None
+):  # fmt: skip
     """Rigid design-model forces at eta = 0 for the four inputs of the paper's Eq. (43).
 
     Writes rows (delta_e, phi), (0, phi), (delta_e, 0), (0, 0) of (L, D, M_y, T) into ``out`` (4, 4),
-    scaled like :func:`forces_at`, and returns a status. Reads V, alpha, q, h of ``x``. With the table as
-    the source, one shared locate (:func:`ahv.table.design_lookup_kernel`); directly, one airframe
+    scaled like :func:`forces_at`, and returns a status. Reads V, alpha, q, h of ``x``. ``cache``: an
+    optional design-lookup corner cache (:func:`ahv.table.new_design_cache`; table source only). With the
+    table as the source, one shared locate (:func:`ahv.table.design_lookup_kernel`); directly, one airframe
     evaluation with the engine and elevator twice (:func:`ahv.forces.model.design_forces_kernel`).
     """
     if dp[DP.FORCE_SOURCE] > 0.5:
         st = design_lookup_kernel(
             x[S.H], x[S.V], x[S.ALPHA], delta_e, phi, tab_start, tab_step, tab_n, tab_data, tab_choke,
-            int(dp[DP.TABLE_POLICY]), out,
+            int(dp[DP.TABLE_POLICY]), out, cache,
         )  # fmt: skip
         if st != OK:
             return st

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ahv._jit import kernel
+from ahv.control.ahv_loops import new_work
 from ahv.control.compiled import controller_step
 from ahv.control.interface import N_R, N_Y, R, Y
 from ahv.dynamics.actuators import N_AP, actuator_rhs_kernel
@@ -342,7 +343,7 @@ class Workspace:
         self.k2 = np.empty(N_Z)
         self.zt = np.empty(N_Z)
         self.u = np.empty(2)
-        self.cwork = np.empty((4, 4))
+        self.cwork = new_work()  # the design model's forces and its table cell, kept from sample to sample
         self.cache = np.full(CORNER_CACHE_SIZE, -1.0)  # the plant's table cell, reused from stage to stage
 
     def arrays(self) -> tuple[np.ndarray, ...]:

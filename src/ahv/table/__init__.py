@@ -138,11 +138,14 @@ from ahv.table.grid import (
 from ahv.table.kernels import (
     ALTITUDE_SCALE_M,
     CORNER_CACHE_SIZE,
+    DESIGN_CACHE_SIZE,
     altitude_weights,
     choke_lookup_kernel,
     design_lookup_kernel,
+    mach_ratios,
     mach_weights,
     new_corner_cache,
+    new_design_cache,
     table_lookup_kernel,
 )
 from ahv.table.schema import TableSchemaWarning, load_table
@@ -154,6 +157,7 @@ __all__ = [
     "CHOKE_AXES",
     "CORNER_CACHE_SIZE",
     "DEFAULT_SOURCE",
+    "DESIGN_CACHE_SIZE",
     "GRIDS",
     "OUTPUT_UNITS",
     "OUTPUT_VARIABLES",
@@ -171,8 +175,10 @@ __all__ = [
     "choking_limit_kernel",
     "design_lookup_kernel",
     "load_table",
+    "mach_ratios",
     "mach_weights",
     "new_corner_cache",
+    "new_design_cache",
     "table_cache_key",
     "table_lookup_kernel",
 ]

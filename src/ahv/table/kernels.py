@@ -32,26 +32,38 @@ local scale height R T(h) / g0 runs from 6.34 km (15-20 km) to 7.33 km (40 km), 
 
 
 @kernel(inline=True)
-def altitude_weights(t, step):
+def altitude_weights(t, step, exp_step=0.0):
     """Weights of the lower and upper altitude node at fraction t of a cell of height ``step`` [m].
 
     The forces of a node scale with the free-stream pressure p(h) (every panel load and the engine's
     momentum flux are p times a function of Mach and the angles), which falls by e^(-step/H0) per cell.
     So the table interpolates F / p multilinearly and multiplies by p(h), with p ~ exp(-h / H0):
-    w_lo = (1 - t) exp(-t step / H0), w_hi = t exp((1 - t) step / H0) (H0 = :data:`ALTITUDE_SCALE_M`).
-    On a node (t = 0) the weights are exactly (1, 0). Measured near the M 8 / 26 km trim with a 5 km
+    w_lo = (1 - t) E, w_hi = t E e^(step/H0), E = exp(-t step / H0) (H0 = :data:`ALTITUDE_SCALE_M`).
+    ``exp_step`` > 0 passes e^(step/H0) (a corner cache keeps it: one exp per lookup instead of two). On a
+    node the weights are exactly (1, 0) or (0, 1). Measured near the M 8 / 26 km trim with a 5 km
     altitude step: 0.05-0.09 % RMS error from the altitude axis, against 0.10-0.23 % for plain linear
     weights with the former 1.25 km step (docs/force-table.md).
     """
     if t == 0.0:
         return 1.0, 0.0
+    if t == 1.0:
+        return 0.0, 1.0
     c = step / ALTITUDE_SCALE_M
-    return (1.0 - t) * math.exp(-t * c), t * math.exp((1.0 - t) * c)
+    e = math.exp(-t * c)
+    return (1.0 - t) * e, t * e * (exp_step if exp_step > 0.0 else math.exp(c))
 
 
 @kernel(inline=True)
-def mach_weights(t, mach_lo, step):
-    """Weights of the lower and upper Mach node at fraction t of the cell [mach_lo, mach_lo + step].
+def mach_ratios(i, start, step):
+    """(step / M_lo, step / M_hi) of the Mach cell i, [M_lo, M_hi] (:func:`mach_weights`; corner caches keep
+    them)."""
+    mach_lo = start + i * step
+    return step / mach_lo, step / (mach_lo + step)
+
+
+@kernel(inline=True)
+def mach_weights(t, ratio_lo, ratio_hi):
+    """Weights of the lower and upper Mach node at fraction t of a Mach cell (ratios: :func:`mach_ratios`).
 
     At fixed pressure the loads scale like the dynamic pressure times a pressure coefficient, q Cp, with
     q ~ p M^2 and, from supersonic small-disturbance theory, Cp ~ 2 theta / sqrt(M^2 - 1) ~ 1 / M
@@ -63,7 +75,7 @@ def mach_weights(t, mach_lo, step):
     """
     if t == 0.0:
         return 1.0, 0.0
-    return (1.0 - t) * (1.0 + t * step / mach_lo), t * (1.0 - (1.0 - t) * step / (mach_lo + step))
+    return (1.0 - t) * (1.0 + t * ratio_lo), t * (1.0 - (1.0 - t) * ratio_hi)
 
 
 @kernel(inline=True)
@@ -75,6 +87,30 @@ def node_strides(n):
     k2 = k3 * n[3]
     k1 = k2 * n[2]
     return k1 * n[1], k1, k2, k3, k4, k5
+
+
+@kernel(inline=True)
+def _block_weight(b, u0, w0, u1, w1, t2, t3, t4):
+    """Weight of block b (0-31) of the first five axes (upper node of axis k where bit 4 - k of b is set)."""
+    w = (w0 if b & 16 else u0) * (w1 if b & 8 else u1)
+    w *= t2 if b & 4 else 1.0 - t2
+    w *= t3 if b & 2 else 1.0 - t3
+    return w * (t4 if b & 1 else 1.0 - t4)
+
+
+@kernel(inline=True)
+def _keep_cell_constants(cache, k, i1, start, step):
+    """Store the weight constants of the cell in ``cache[k:k + 3]``: the Mach ratios and e^(step/H0)."""
+    cache[k], cache[k + 1] = mach_ratios(i1, start[1], step[1])
+    cache[k + 2] = math.exp(step[0] / ALTITUDE_SCALE_M)
+
+
+@kernel(inline=True)
+def _cell_weights(cache, k, t0, t1, step):
+    """(u0, w0, u1, w1): the altitude and Mach weights from the constants of :func:`_keep_cell_constants`."""
+    u0, w0 = altitude_weights(t0, step[0], cache[k + 2])
+    u1, w1 = mach_weights(t1, cache[k], cache[k + 1])
+    return u0, w0, u1, w1
 
 
 @kernel(allocates=True)
@@ -342,15 +378,20 @@ def table_lookup_kernel(
         return nan, nan, nan, nan, nan, nan, st
     if choke.size > 0 and _at_or_above_limit(phi, i0, i1, i2, i3, t0, t1, t2, t3, n, choke):
         return nan, nan, nan, nan, nan, nan, CHOKED  # (a NaN limit compares False: the corners decide)
-    u0, w0 = altitude_weights(t0, step[0])
-    u1, w1 = mach_weights(t1, start[1] + i1 * step[1], step[1])
     if cache is None:
+        u0, w0 = altitude_weights(t0, step[0])
+        r_lo, r_hi = mach_ratios(i1, start[1], step[1])
+        u1, w1 = mach_weights(t1, r_lo, r_hi)
         return _corner_sum(i0, i1, i2, i3, i4, i5, i6, u0, w0, u1, w1, t2, t3, t4, t5, t6, n, data)
-    return _cached_corner_sum(i0, i1, i2, i3, i4, i5, i6, u0, w0, u1, w1, t2, t3, t4, t5, t6, n, data, cache)
+    return _cached_corner_sum(
+        i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, start, step, n, data, cache
+    )  # fmt: skip
 
 
-CORNER_CACHE_SIZE = 1 + (N_OUT + 1) * N_CORNERS
-"""Length of a corner cache: the cell's node index, its 128 corners output-major, 128 weights."""
+CORNER_CACHE_SIZE = 4 + (N_OUT + 1) * N_CORNERS
+"""Length of a corner cache: the cell's node index, its 128 corners output-major, 128 weights, and the
+cell's weight constants: the Mach ratios (:func:`mach_ratios`) and e^(step/H0) of the altitude axis
+(:func:`altitude_weights`)."""
 
 
 def new_corner_cache() -> np.ndarray:
@@ -359,13 +400,15 @@ def new_corner_cache() -> np.ndarray:
 
 
 @kernel(contract=True, reassoc=True)
-def _cached_corner_sum(i0, i1, i2, i3, i4, i5, i6, u0, w0, u1, w1, t2, t3, t4, t5, t6, n, data, cache):
+def _cached_corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, start, step, n, data, cache):
     """:func:`_corner_sum` through a cache of the cell's corners (same value to rounding).
 
-    When the cell differs from the cached one, its 128 corners are gathered output-major into ``cache``;
-    the 128 tensor-product weights and six dot products then run over contiguous memory, which the compiler
-    vectorises (reassociation allowed; measured ~2x faster than the scattered sum when the cell repeats, as
-    it does from step to step of an integrator). A NaN result is settled by :func:`_corner_sum_careful`.
+    When the cell differs from the cached one, its 128 corners are gathered output-major into ``cache``,
+    with the cell's weight constants (:func:`_keep_cell_constants`: one exp and no division per lookup
+    after that); the 128 tensor-product weights and six dot products then run over contiguous memory, which
+    the compiler vectorises (reassociation allowed; measured ~2x faster than the scattered sum when the cell
+    repeats, as it does from step to step of an integrator). A NaN result is settled by
+    :func:`_corner_sum_careful`.
     """
     k0, k1, k2, k3, k4, k5 = node_strides(n)
     node = i0 * k0 + i1 * k1 + i2 * k2 + i3 * k3 + i4 * k4 + i5 * k5 + i6
@@ -377,16 +420,19 @@ def _cached_corner_sum(i0, i1, i2, i3, i4, i5, i6, u0, w0, u1, w1, t2, t3, t4, t
             for j in range(N_OUT):
                 cache[1 + j * nc + c] = data[off, j]
         cache[0] = node
+        _keep_cell_constants(cache, CORNER_CACHE_SIZE - 3, i1, start, step)
+    u0, w0, u1, w1 = _cell_weights(cache, CORNER_CACHE_SIZE - 3, t0, t1, step)
     w = 1 + N_OUT * nc
-    cache[w] = 1.0
-    m = 1
-    pairs = ((1.0 - t6, t6), (1.0 - t5, t5), (1.0 - t4, t4), (1.0 - t3, t3), (1.0 - t2, t2), (u1, w1),
-             (u0, w0))  # fmt: skip
-    for u, t in pairs:  # doubling: weights of the last k axes, lowest bits first
-        for c in range(m):
-            cache[w + m + c] = cache[w + c] * t
-            cache[w + c] = cache[w + c] * u
-        m *= 2
+    # weight of corner c = 4 b + k: block b's times the (delta_e, phi) pair k's, four products at a time
+    # (they vectorise; doubling the 128 weights axis by axis was a chain of scalar stores, ~2x slower)
+    a00, a01, a10, a11 = (1.0 - t5) * (1.0 - t6), (1.0 - t5) * t6, t5 * (1.0 - t6), t5 * t6
+    for b in range(nc // 4):
+        wb = _block_weight(b, u0, w0, u1, w1, t2, t3, t4)
+        o = w + 4 * b
+        cache[o] = wb * a00
+        cache[o + 1] = wb * a01
+        cache[o + 2] = wb * a10
+        cache[o + 3] = wb * a11
     r0 = r1 = r2 = r3 = r4 = r5 = 0.0
     for c in range(nc):
         wc = cache[w + c]
@@ -402,7 +448,7 @@ def _cached_corner_sum(i0, i1, i2, i3, i4, i5, i6, u0, w0, u1, w1, t2, t3, t4, t
 
 
 @kernel
-def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, choke, policy, out):
+def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, choke, policy, out, cache=None):
     """Lift, drag, moment and thrust at eta_f = eta_a = 0 for four inputs, sharing one locate.
 
     The controller's rigid design model (paper Section 4) needs the forces at (delta_e, phi), (0, phi),
@@ -419,6 +465,10 @@ def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, choke,
         As :func:`table_lookup_kernel`.
     out : ndarray (4, 4)
         Receives rows (delta_e, phi), (0, phi), (delta_e, 0), (0, 0) of (lift, drag, moment, thrust).
+    cache : ndarray, optional
+        A design-lookup corner cache (:func:`new_design_cache`; smaller arrays are ignored) for a caller that
+        looks up nearby states (a sampled controller): the cell's corners are gathered only when it changes
+        (:func:`_cached_design_sum`; same value to rounding, measured ~1.5x faster per call).
 
     Returns
     -------
@@ -448,13 +498,20 @@ def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, choke,
         return st
     if choke.size > 0 and _at_or_above_limit(phi, i0, i1, i2, i3, t0, t1, t2, t3, n, choke):
         return CHOKED
-    u0, w0 = altitude_weights(t0, step[0])
-    u1, w1 = mach_weights(t1, start[1] + i1 * step[1], step[1])
-    for k in range(4):
-        for j in range(4):
-            out[k, j] = 0.0
-    _design_corner_sum(i0, i1, i2, i3, i4, u0, w0, u1, w1, t2, t3, t4, de_i, de_t, de0_i, de0_t, ph_i, ph_t,
-                       ph0_i, ph0_t, n, data, out)  # fmt: skip
+    if cache is not None and cache.size >= DESIGN_CACHE_SIZE:
+        u0, w0, u1, w1 = _cached_design_sum(
+            i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, de_i, de_t, de0_i, de0_t, ph_i, ph_t, ph0_i, ph0_t,
+            start, step, n, data, out, cache,
+        )  # fmt: skip
+    else:
+        u0, w0 = altitude_weights(t0, step[0])
+        r_lo, r_hi = mach_ratios(i1, start[1], step[1])
+        u1, w1 = mach_weights(t1, r_lo, r_hi)
+        for k in range(4):
+            for j in range(4):
+                out[k, j] = 0.0
+        _design_corner_sum(i0, i1, i2, i3, i4, u0, w0, u1, w1, t2, t3, t4, de_i, de_t, de0_i, de0_t, ph_i,
+                           ph_t, ph0_i, ph0_t, n, data, out)  # fmt: skip
     for k in range(4):
         if math.isnan(out[k, 0] + out[k, 1] + out[k, 2] + out[k, 3]):  # settle NaN corners as the lookup does
             i5, t5 = (de_i, de_t) if k == 0 or k == 2 else (de0_i, de0_t)
@@ -486,8 +543,7 @@ def _design_corner_sum(i0, i1, i2, i3, i4, u0, w0, u1, w1, t2, t3, t4, de_i, de_
     base = np.uint64(i0) * s0 + np.uint64(i1) * s1 + np.uint64(i2) * s2 + np.uint64(i3) * s3
     base += np.uint64(i4) * s4
     for b in range(32):
-        w = (w0 if b & 16 else u0) * (w1 if b & 8 else u1) * (t2 if b & 4 else 1.0 - t2)
-        w *= (t3 if b & 2 else 1.0 - t3) * (t4 if b & 1 else 1.0 - t4)
+        w = _block_weight(b, u0, w0, u1, w1, t2, t3, t4)
         if w == 0.0:
             continue
         p = base + (s0 if b & 16 else zero) + (s1 if b & 8 else zero) + (s2 if b & 4 else zero)
@@ -506,6 +562,78 @@ def _design_corner_sum(i0, i1, i2, i3, i4, u0, w0, u1, w1, t2, t3, t4, de_i, de_
                 out[k, 1] += wc * data[r, 1]
                 out[k, 2] += wc * data[r, 2]
                 out[k, 3] += wc * data[r, 3]
+
+
+DESIGN_SLOTS = 16
+"""(delta_e, phi) nodes a design-lookup block keeps: the delta_e nodes (i, i + 1) of delta_e and of 0 times
+the phi nodes (i, i + 1) of phi and of 0."""
+_DESIGN_BLOCK = 4 * DESIGN_SLOTS  # values per block: its slots' lift, drag, moment and thrust
+DESIGN_CACHE_SIZE = 4 + (N_CORNERS // 4 + 1) * _DESIGN_BLOCK
+"""Length of a design-lookup corner cache (:func:`design_lookup_kernel`): the cell's key, the slots of the 32
+blocks of the first five axes, their weighted sum, and the cell's weight constants."""
+
+
+def new_design_cache() -> np.ndarray:
+    """An empty design-lookup corner cache for :func:`design_lookup_kernel` (it holds no cell yet)."""
+    return np.full(DESIGN_CACHE_SIZE, -1.0)
+
+
+@kernel(inline=True)
+def _slot_bilinear(cache, s, d, e, a5, b5, a6, b6):
+    """Bilinear combination of the summed slots (d, e), (d, e + 1), (d + 1, e), (d + 1, e + 1) of one output
+    (at ``cache[s]``, slot (d, e) 16 d + 4 e further) with weights (a5, b5) on delta_e and (a6, b6) on phi."""
+    o = s + 16 * d + 4 * e
+    return a5 * (a6 * cache[o] + b6 * cache[o + 4]) + b5 * (a6 * cache[o + 16] + b6 * cache[o + 20])
+
+
+@kernel(contract=True)
+def _cached_design_sum(i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, de_i, de_t, de0_i, de0_t, ph_i, ph_t, ph0_i,
+                       ph0_t, start, step, n, data, out, cache):  # fmt: skip
+    """The four :func:`design_lookup_kernel` rows through a cache of the cell's corners (``out`` is set).
+
+    When the cell (first five axes, delta_e and phi cells) differs from the cached one, the 16
+    :data:`DESIGN_SLOTS` of each of its 32 blocks (L, D, M, T each) are gathered into ``cache``. The slots
+    are then summed over the blocks of non-zero weight, 64 contiguous values at a time (vectorised), and
+    each row is the bilinear combination of its four slots: (delta_e, phi), (0, phi), (delta_e, 0),
+    (0, 0). Same value to rounding as :func:`_design_corner_sum` (NaN corners are not skipped here either).
+    Returns the altitude and Mach weights ``(u0, w0, u1, w1)`` it used.
+    """
+    k0, k1, k2, k3, k4, k5 = node_strides(n)
+    base = i0 * k0 + i1 * k1 + i2 * k2 + i3 * k3 + i4 * k4
+    key = base + de_i * k5 + ph_i
+    nb = N_CORNERS // 4
+    m = _DESIGN_BLOCK
+    acc = 1 + nb * m
+    if cache[0] != key:
+        for b in range(nb):
+            p = base + (k0 if b & 16 else 0) + (k1 if b & 8 else 0) + (k2 if b & 4 else 0)
+            p += (k3 if b & 2 else 0) + (k4 if b & 1 else 0)
+            for sl in range(DESIGN_SLOTS):
+                d = sl >> 2
+                e = sl & 3
+                r = p + ((de_i if d < 2 else de0_i) + (d & 1)) * k5 + (ph_i if e < 2 else ph0_i) + (e & 1)
+                for j in range(4):
+                    cache[1 + b * m + 4 * sl + j] = data[r, j]
+        cache[0] = key
+        _keep_cell_constants(cache, DESIGN_CACHE_SIZE - 3, i1, start, step)
+    u0, w0, u1, w1 = _cell_weights(cache, DESIGN_CACHE_SIZE - 3, t0, t1, step)
+    for k in range(m):
+        cache[acc + k] = 0.0
+    for b in range(nb):
+        w = _block_weight(b, u0, w0, u1, w1, t2, t3, t4)
+        if w == 0.0:
+            continue
+        o = 1 + b * m
+        for k in range(m):
+            cache[acc + k] += w * cache[o + k]
+    a5, b5, a6, b6 = 1.0 - de_t, de_t, 1.0 - ph_t, ph_t
+    c5, d5, c6, d6 = 1.0 - de0_t, de0_t, 1.0 - ph0_t, ph0_t
+    for j in range(4):  # slot 4 d + e: delta_e node d (0, 1 of delta_e; 2, 3 of 0), phi node e likewise
+        out[0, j] = _slot_bilinear(cache, acc + j, 0, 0, a5, b5, a6, b6)
+        out[1, j] = _slot_bilinear(cache, acc + j, 2, 0, c5, d5, a6, b6)
+        out[2, j] = _slot_bilinear(cache, acc + j, 0, 2, a5, b5, c6, d6)
+        out[3, j] = _slot_bilinear(cache, acc + j, 2, 2, c5, d5, c6, d6)
+    return u0, w0, u1, w1
 
 
 @kernel(contract=True)
