@@ -198,9 +198,10 @@ def test_plant_dispersions_and_initial_offsets_reach_the_plant():
 
 
 def test_plant_trim_is_computed_once_per_force_model_and_condition(monkeypatch):
-    """Campaign workers reuse the deterministic plant trim; a new force model or condition trims again."""
+    """Campaign workers (and repeated simulate() calls without a force model) reuse the deterministic plant
+    trim; a force model of other content (vehicle, calibration, options) or another condition trims again."""
     import ahv.sim.simulate as sim_mod
-    from ahv.forces.model import ForceModel
+    from ahv.forces.model import ForceModel, ForceOptions
 
     calls = []
     real_trim = sim_mod.trim
@@ -212,11 +213,17 @@ def test_plant_trim_is_computed_once_per_force_model_and_condition(monkeypatch):
     again = simulate(base, force_model=fm)
     assert len(calls) == 1
     np.testing.assert_array_equal(first["V"], again["V"])
-    simulate(base, force_model=ForceModel())
+    simulate(base, force_model=ForceModel())  # the same content: the same trim
+    simulate(base)  # (simulate's own default force model)
+    assert len(calls) == 1
+    simulate(base, force_model=ForceModel(options=ForceOptions(piston_theory=True)))
     assert len(calls) == 2
+    matched = base.model_copy(update={"calibration": "chen2020-matched"})
+    assert simulate(matched, force_model=fm)["alpha"][0] != first["alpha"][0]
+    assert len(calls) == 3
     faster = base.model_copy(update={"flight": base.flight.model_copy(update={"mach": 8.2})})
     assert simulate(faster, force_model=fm)["V"][0] > first["V"][0]
-    assert len(calls) == 3
+    assert len(calls) == 4
 
 
 @pytest.mark.parametrize("source", ["table", "direct"])

@@ -64,17 +64,20 @@ def _plant_trim(model: str, fm, table, mach: float, altitude_m: float):
 
     A campaign simulates one scenario hundreds of times with the same force model and table; the trim is
     deterministic and the dispersions act after it (on the plant parameters and the initial state), so it
-    is computed once per worker. Entries hold their force model and table, so an id is never reused while
-    its entry lives.
+    is computed once per worker. The force model is identified by its content (the vehicle's hash, with
+    its calibration, and the force options), so a fresh default ``ForceModel()`` per call (what
+    :func:`simulate` builds without one) finds its trim too; the table by identity (an entry holds its
+    table, so the id is not reused while the entry lives).
     """
-    key = (model, id(fm), id(table), float(mach), float(altitude_m))
+    options = tuple(sorted(fm.options.to_dict().items()))
+    key = (model, fm.vehicle.hash(), options, id(table), float(mach), float(altitude_m))
     hit = _TRIMS.get(key)
-    if hit is not None and hit[0] is fm and hit[1] is table:
-        return hit[2]
+    if hit is not None and hit[0] is table:
+        return hit[1]
     op = trim(DynamicModel(model, fm, table=table), mach, altitude_m)
     if len(_TRIMS) >= _TRIMS_MAX:
         _TRIMS.pop(next(iter(_TRIMS)))
-    _TRIMS[key] = (fm, table, op)
+    _TRIMS[key] = (table, op)
     return op
 
 
