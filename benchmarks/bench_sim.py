@@ -1,6 +1,7 @@
 """Closed-loop simulation speed: fig3 (100 s SCFDM at 1 kHz) in simulated seconds per wall second.
 
-Measured in one run: our compiled kernel with tabulated and with direct forces (warm, best of 3), and the
+Measured in one run: ``simulate()`` with tabulated and with direct forces (its wall time, setup included;
+warm: numba cache loaded, force table in memory, the plant trim memoised; best of 3), and the
 same closed loop (plant + actuators + controller, the controller held over each 1 ms sample exactly as in
 the kernel) stepped by scipy's ``solve_ivp`` (RK45) between samples over the first 2 s, extrapolated.
 Also a plain-Python controller (examples/pi_controller.py, sampled at 1 kHz) on fig3's commands with the
