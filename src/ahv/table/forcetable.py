@@ -42,7 +42,7 @@ from ahv.table.grid import (
     policy_flag,
 )
 from ahv.table.kernels import choke_lookup_kernel, locate, rigid_slice_data, table_lookup_kernel
-from ahv.units import DEG
+from ahv.units import DEG, PER_DEG
 
 SCHEMA_VERSION = "2"
 """Version of the file schema described in the module docstring (a table without Phi_choke is written as
@@ -146,7 +146,9 @@ class ForceTable:
         self.n = np.array(grid.n, dtype=np.int64)
         self.choke = choke  # Phi_choke at the (h, M, alpha, eta_f) nodes; empty: from the NaN nodes
         self._kernel_choke = _with_cell_bounds(choke, grid.n[:4])
-        for arr in (self.data, self.status, self.start, self.step, self.n, self.choke, self._kernel_choke):
+        self._kernel_step = np.concatenate([self.step, 1.0 / self.step])  # (ahv.table.kernels.inverse_step)
+        for arr in (self.data, self.status, self.start, self.step, self.n, self.choke, self._kernel_choke,
+                    self._kernel_step):  # fmt: skip
             arr.setflags(write=False)
 
     axis_names = AXIS_NAMES
@@ -177,7 +179,7 @@ class ForceTable:
         choke = None
         status = np.where(np.isnan(data).any(axis=1), CHOKED, OK).astype(np.int8)
         if self.choke.size:
-            i3, t3, st = locate(0.0, self.start[3], self.step[3], self.n[3], 0)
+            i3, t3, st = self._locate(3, 0.0, 0)
             c = self.choke.reshape(self.grid.n[:4])
             at0 = c[..., i3] if t3 == 0.0 else (1.0 - t3) * c[..., i3] + t3 * c[..., i3 + 1]
             if st != OK:  # eta_f = 0 outside the table: no limit (the data are NaN too)
@@ -198,11 +200,12 @@ class ForceTable:
     def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(start, step, n, data, choke)``: the arguments of :func:`table_lookup_kernel` after the state.
 
+        ``step`` is :attr:`step` followed by its reciprocals (:func:`~ahv.table.kernels.inverse_step`).
         ``choke`` is :attr:`choke` followed by a lower bound of the limit per (h, M, alpha, eta_f) cell, at
         its lowest node's index (the smallest of its 16 corners; -inf where a corner is NaN), with which the
         lookup kernels skip the interpolation of the limit for a Phi below it.
         """
-        return self.start, self.step, self.n, self.data, self._kernel_choke
+        return self.start, self._kernel_step, self.n, self.data, self._kernel_choke
 
     def lookup(
         self,
@@ -304,7 +307,7 @@ class ForceTable:
         state = (*args, self.grid.start[4], self.grid.start[5] * DEG, self.grid.start[6])
         if status == NO_SOLUTION:
             coords = self._coordinates(state)
-            cell = [locate(coords[k], self.start[k], self.step[k], self.n[k], flag) for k in range(4)]
+            cell = [self._locate(k, coords[k], flag) for k in range(4)]
             bad = []
             for c in range(16):
                 bits = [(c >> (3 - k)) & 1 for k in range(4)]
@@ -324,10 +327,14 @@ class ForceTable:
         self._raise(status, state, flag, "ForceTable.phi_choke", n_axes=4)
         raise AssertionError("unreachable")  # pragma: no cover
 
+    def _locate(self, k: int, x: float, flag: int) -> tuple[int, float, int]:
+        """Cell, fraction and status of coordinate x on axis k, as the lookup kernels locate it."""
+        return locate(x, self.start[k], self._kernel_step[N_AXES + k], self.n[k], flag)
+
     def _coordinates(self, state: tuple[float, ...]) -> tuple[float, ...]:
         h, v, alpha, eta_f, eta_a, delta_e, phi = state
         a = speed_of_sound_kernel(h)
-        return h, v / a, alpha / DEG, eta_f, eta_a, delta_e / DEG, phi
+        return h, v / a, alpha * PER_DEG, eta_f, eta_a, delta_e * PER_DEG, phi  # as the kernels do
 
     def _raise(
         self,
@@ -348,7 +355,7 @@ class ForceTable:
             for k, axis in enumerate(AXIS_NAMES[:n_axes]):
                 if k > 0 and not math.isfinite(coords[1]):
                     break
-                _, _, st = locate(coords[k], self.start[k], self.step[k], self.n[k], flag)
+                _, _, st = self._locate(k, coords[k], flag)
                 if st != OK:
                     lo, hi = self.grid.start[k], self.grid.stop[k]
                     side = "below" if st == BELOW_RANGE else "above"
@@ -410,7 +417,7 @@ class ForceTable:
 
     def _nan_corner_status(self, coords: tuple[float, ...], flag: int) -> list[int]:
         """Stored status of the NaN corners (non-zero weight) of the cell containing ``coords``."""
-        cell = [locate(coords[k], self.start[k], self.step[k], self.n[k], flag) for k in range(N_AXES)]
+        cell = [self._locate(k, coords[k], flag) for k in range(N_AXES)]
         strides = np.array([math.prod(self.grid.n[k + 1 :]) for k in range(N_AXES)], dtype=np.int64)
         base = sum(int(c[0]) * int(s) for c, s in zip(cell, strides, strict=True))
         found = []

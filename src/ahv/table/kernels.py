@@ -19,8 +19,8 @@ from ahv.errors import (
     NONFINITE,
     OK,
 )
-from ahv.table.grid import EDGE_TOL, N_CORNERS, N_OUT, POLICY_CLIP, POLICY_ERROR
-from ahv.units import DEG
+from ahv.table.grid import EDGE_TOL, N_AXES, N_CORNERS, N_OUT, POLICY_CLIP, POLICY_ERROR
+from ahv.units import PER_DEG
 
 ALTITUDE_SCALE_M = 6500.0
 """Pressure scale height H0 [m] of the altitude weights (:func:`altitude_weights`).
@@ -123,8 +123,8 @@ def rigid_slice_data(start, step, n, data, n_out):
     a lookup there); a NaN corner of non-zero weight makes the row NaN, as a lookup reports it choked.
     """
     out = np.full((n_out[0] * n_out[1] * n_out[2] * 4 * n_out[5] * n_out[6], N_OUT), np.nan)
-    i3, t3, st3 = locate(0.0, start[3], step[3], n[3], POLICY_ERROR)
-    i4, t4, st4 = locate(0.0, start[4], step[4], n[4], POLICY_ERROR)
+    i3, t3, st3 = locate(0.0, start[3], inverse_step(step, 3), n[3], POLICY_ERROR)
+    i4, t4, st4 = locate(0.0, start[4], inverse_step(step, 4), n[4], POLICY_ERROR)
     if st3 != OK or st4 != OK:  # eta = 0 outside the table: no rigid slice values
         return out
     k0, k1, k2, k3, k4, k5 = node_strides(n)
@@ -156,13 +156,21 @@ def rigid_slice_data(start, step, n, data, n_out):
 
 
 @kernel(inline=True)
-def locate(x, start, step, n, policy):
-    """Cell index i (0 <= i <= n - 2), fraction t in [0, 1] and status of coordinate x on a uniform axis.
+def inverse_step(step, k):
+    """1 / step[k]: from the reciprocals that follow the steps (:attr:`ForceTable.kernel_arrays`, a
+    multiplication per axis instead of a division), or computed (a ``step`` of the seven steps only)."""
+    return step[N_AXES + k] if step.size > N_AXES else 1.0 / step[k]
+
+
+@kernel(inline=True)
+def locate(x, start, inv_step, n, policy):
+    """Cell index i (0 <= i <= n - 2), fraction t in [0, 1] and status of coordinate x on a uniform axis
+    (``inv_step``: the reciprocal of its spacing, :func:`inverse_step`).
 
     Within ``EDGE_TOL`` steps of a node, x snaps onto it, so node values are reproduced exactly and a
     lookup on a node never touches a neighbouring NaN node.
     """
-    s = (x - start) / step
+    s = (x - start) * inv_step
     last = n - 1
     if s < 0.0:
         if s < -EDGE_TOL and policy != POLICY_CLIP:
@@ -187,19 +195,19 @@ def locate_flight(h, v, alpha, eta_f, start, step, n, policy):
 
     The Mach coordinate uses the US-1976 speed of sound at ``h``; alpha is converted to degrees.
     """
-    i0, t0, st = locate(h, start[0], step[0], n[0], policy)
+    i0, t0, st = locate(h, start[0], inverse_step(step, 0), n[0], policy)
     if st != OK:
         return 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, st
     a = speed_of_sound_kernel(h)
     if not a > 0.0:  # altitude outside US-1976 (only reachable with a user table and policy clip)
         return 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, ABOVE_RANGE if h > 0.0 else BELOW_RANGE
-    i1, t1, st = locate(v / a, start[1], step[1], n[1], policy)
+    i1, t1, st = locate(v / a, start[1], inverse_step(step, 1), n[1], policy)
     if st != OK:
         return 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, st
-    i2, t2, st = locate(alpha / DEG, start[2], step[2], n[2], policy)
+    i2, t2, st = locate(alpha * PER_DEG, start[2], inverse_step(step, 2), n[2], policy)
     if st != OK:
         return 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, st
-    i3, t3, st = locate(eta_f, start[3], step[3], n[3], policy)
+    i3, t3, st = locate(eta_f, start[3], inverse_step(step, 3), n[3], policy)
     return i0, i1, i2, i3, t0, t1, t2, t3, st
 
 
@@ -209,7 +217,7 @@ def locate_state(h, v, alpha, eta_f, eta_a, start, step, n, policy):
     i0, i1, i2, i3, t0, t1, t2, t3, st = locate_flight(h, v, alpha, eta_f, start, step, n, policy)
     if st != OK:
         return 0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, st
-    i4, t4, st = locate(eta_a, start[4], step[4], n[4], policy)
+    i4, t4, st = locate(eta_a, start[4], inverse_step(step, 4), n[4], policy)
     return i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, st
 
 
@@ -324,8 +332,9 @@ def table_lookup_kernel(
         Beam-mode generalised coordinates [kg^0.5 m^0.5].
     phi : float
         Fuel equivalence ratio [-].
-    start, step : ndarray of float64, shape (7,)
-        First node and spacing of each axis of :data:`AXIS_NAMES` [axis units].
+    start, step : ndarray of float64, shape (7,); ``step`` (7,) or (14,)
+        First node and spacing of each axis of :data:`AXIS_NAMES` [axis units]; ``step`` optionally followed
+        by the reciprocals of the spacings (:attr:`ForceTable.kernel_arrays`, :func:`inverse_step`).
     n : ndarray of int64, shape (7,)
         Nodes per axis.
     data : ndarray of float64, shape (prod(n), 6), C-contiguous
@@ -353,7 +362,7 @@ def table_lookup_kernel(
 
     Notes
     -----
-    O(1) per axis: s = (x - start) / step, i = min(floor(s), n - 2), t = s - i (s snaps to a node
+    O(1) per axis: s = (x - start) (1 / step), i = min(floor(s), n - 2), t = s - i (s snaps to a node
     within 1e-9); then :func:`_corner_sum` over the 128 corners of the cell (~0.3 us per call), or with a
     cache :func:`_cached_corner_sum`. The weights are multilinear in the fractions, except the altitude's,
     which scale with the free-stream pressure (:func:`altitude_weights`). Corners of zero weight do not
@@ -370,10 +379,10 @@ def table_lookup_kernel(
     )
     if st != OK:
         return nan, nan, nan, nan, nan, nan, st
-    i5, t5, st = locate(delta_e / DEG, start[5], step[5], n[5], policy)
+    i5, t5, st = locate(delta_e * PER_DEG, start[5], inverse_step(step, 5), n[5], policy)
     if st != OK:
         return nan, nan, nan, nan, nan, nan, st
-    i6, t6, st = locate(phi, start[6], step[6], n[6], policy)
+    i6, t6, st = locate(phi, start[6], inverse_step(step, 6), n[6], policy)
     if st != OK:
         return nan, nan, nan, nan, nan, nan, st
     if choke.size > 0 and _at_or_above_limit(phi, i0, i1, i2, i3, t0, t1, t2, t3, n, choke):
@@ -484,16 +493,16 @@ def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, choke,
     i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, st = locate_state(h, v, alpha, 0.0, 0.0, start, step, n, policy)
     if st != OK:
         return st
-    de_i, de_t, st = locate(delta_e / DEG, start[5], step[5], n[5], policy)
+    de_i, de_t, st = locate(delta_e * PER_DEG, start[5], inverse_step(step, 5), n[5], policy)
     if st != OK:
         return st
-    de0_i, de0_t, st = locate(0.0, start[5], step[5], n[5], policy)
+    de0_i, de0_t, st = locate(0.0, start[5], inverse_step(step, 5), n[5], policy)
     if st != OK:
         return st
-    ph_i, ph_t, st = locate(phi, start[6], step[6], n[6], policy)
+    ph_i, ph_t, st = locate(phi, start[6], inverse_step(step, 6), n[6], policy)
     if st != OK:
         return st
-    ph0_i, ph0_t, st = locate(0.0, start[6], step[6], n[6], policy)
+    ph0_i, ph0_t, st = locate(0.0, start[6], inverse_step(step, 6), n[6], policy)
     if st != OK:
         return st
     if choke.size > 0 and _at_or_above_limit(phi, i0, i1, i2, i3, t0, t1, t2, t3, n, choke):
