@@ -40,7 +40,7 @@ from ahv.control.interface import N_R, N_Y, R, Y
 from ahv.dynamics.actuators import N_AP, actuator_rhs_kernel
 from ahv.dynamics.eom import N_STATES, S, choke_limit_at, forces_at, rhs_kernel
 from ahv.errors import DIVERGED, NONFINITE, OK
-from ahv.table.kernels import CORNER_CACHE_SIZE
+from ahv.table.kernels import new_corner_cache
 
 BASE_CHANNELS = (
     "V", "alpha", "q", "h", "theta", "eta_f", "eta_f_dot", "eta_a", "eta_a_dot",
@@ -259,6 +259,8 @@ def run_steps(
     decay = math.exp(-dt / tau_pre) if tau_pre > 0.0 else 0.0
     limit_every = max(1, int(round(THROTTLE_LIMIT_PERIOD_S / dt)))
     phi_limit = y[Y.PHI_MAX] if resume else ap[8]  # a resumed call holds the limit of its last sample
+    for i in range(N_AP):  # the actuator parameters with the throttle's moving limit at apw[8]
+        apw[i] = ap[i]
     n_c = c.size
     n_diag = diag.size
     step = step0
@@ -288,9 +290,7 @@ def run_steps(
                 if st != OK:
                     return rows, st, step
         ready = False
-        for i in range(N_AP):  # the throttle's position limit of this step (held over it)
-            apw[i] = ap[i]
-        apw[8] = y[Y.PHI_MAX]
+        apw[8] = y[Y.PHI_MAX]  # the throttle's position limit of this step (held over it)
         if step % save_every == 0:
             u[0] = z[N_STATES]
             u[1] = z[N_STATES + 2]
@@ -344,7 +344,7 @@ class Workspace:
         self.zt = np.empty(N_Z)
         self.u = np.empty(2)
         self.cwork = new_work()  # the design model's forces and its table cell, kept from sample to sample
-        self.cache = np.full(CORNER_CACHE_SIZE, -1.0)  # the plant's table cell, reused from stage to stage
+        self.cache = new_corner_cache()  # the plant's table cell, reused from stage to stage
 
     def arrays(self) -> tuple[np.ndarray, ...]:
         """``(cmd, diag, y, r, cdot, apw, k1, k2, zt, u, cwork, cache)`` in :func:`run_steps` order."""

@@ -106,6 +106,15 @@ def _keep_cell_constants(cache, k, i1, start, step):
 
 
 @kernel(inline=True)
+def _axis_weights(i1, t0, t1, start, step):
+    """(u0, w0, u1, w1): the altitude and Mach weights of a lookup without a cache (constants computed)."""
+    u0, w0 = altitude_weights(t0, step[0])
+    r_lo, r_hi = mach_ratios(i1, start[1], step[1])
+    u1, w1 = mach_weights(t1, r_lo, r_hi)
+    return u0, w0, u1, w1
+
+
+@kernel(inline=True)
 def _cell_weights(cache, k, t0, t1, step):
     """(u0, w0, u1, w1): the altitude and Mach weights from the constants of :func:`_keep_cell_constants`."""
     u0, w0 = altitude_weights(t0, step[0], cache[k + 2])
@@ -388,9 +397,7 @@ def table_lookup_kernel(
     if choke.size > 0 and _at_or_above_limit(phi, i0, i1, i2, i3, t0, t1, t2, t3, n, choke):
         return nan, nan, nan, nan, nan, nan, CHOKED  # (a NaN limit compares False: the corners decide)
     if cache is None:
-        u0, w0 = altitude_weights(t0, step[0])
-        r_lo, r_hi = mach_ratios(i1, start[1], step[1])
-        u1, w1 = mach_weights(t1, r_lo, r_hi)
+        u0, w0, u1, w1 = _axis_weights(i1, t0, t1, start, step)
         return _corner_sum(i0, i1, i2, i3, i4, i5, i6, u0, w0, u1, w1, t2, t3, t4, t5, t6, n, data)
     return _cached_corner_sum(
         i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, start, step, n, data, cache
@@ -513,9 +520,7 @@ def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, choke,
             start, step, n, data, out, cache,
         )  # fmt: skip
     else:
-        u0, w0 = altitude_weights(t0, step[0])
-        r_lo, r_hi = mach_ratios(i1, start[1], step[1])
-        u1, w1 = mach_weights(t1, r_lo, r_hi)
+        u0, w0, u1, w1 = _axis_weights(i1, t0, t1, start, step)
         for k in range(4):
             for j in range(4):
                 out[k, j] = 0.0
