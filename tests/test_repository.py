@@ -1,5 +1,6 @@
 """The repository stands on its own: no file of it refers to a path outside it (a user has only the clone)."""
 
+import re
 import subprocess
 from pathlib import Path
 
@@ -8,6 +9,14 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 # Spelled in pieces so that this file does not match itself.
 FORBIDDEN = ("MODEL" + "_NOTES", "shared" + "/")
+# Absolute paths of a developer's machine: home directories (Linux, macOS, Windows), root's home, temporary
+# directories, this workplace's checkout root and drive letters. A path in a tracked file points at a machine
+# a user does not have. Each pattern must be preceded by a non-path character (so "src/tmp/x" passes).
+ABSOLUTE_PATHS = re.compile(
+    r"(?<![\w./-])(?:/home/[\w.-]+|/Users/[\w.-]+|/root/|/tmp/|/var/tmp/|/private/var/|/var/folders/"
+    r"|/work/[\w.-]+/|[A-Za-z]:[\\/](?:Users|Documents and Settings|Windows|Temp|tmp)\b"
+    r"|[A-Za-z]:\\[\w.-]+\\)"
+)
 
 
 def _files() -> list[Path]:
@@ -32,10 +41,50 @@ def test_no_file_points_outside_the_repository():
     assert not offenders, "\n".join(offenders)
 
 
+def _text(path: Path) -> str | None:
+    try:
+        return path.read_text(encoding="utf-8")
+    except (UnicodeDecodeError, FileNotFoundError):
+        return None  # binary (or deleted in the work tree)
+
+
+def test_no_file_holds_an_absolute_path_of_a_machine():
+    offenders = []
+    for path in _files():
+        text = _text(path)
+        if text is None or path == Path(__file__).resolve():  # this file holds the examples below
+            continue
+        for i, row in enumerate(text.splitlines(), 1):
+            m = ABSOLUTE_PATHS.search(row)
+            if m:
+                offenders.append(f"{path.relative_to(ROOT)}:{i}: {m.group(0)}")
+    assert not offenders, "\n".join(offenders)
+
+
+@pytest.mark.parametrize(
+    ("text", "found"),
+    [
+        ("cache in /home/alice/.cache", True),
+        ("see /Users/bob/ahv", True),
+        ("/root/.cache/ahv", True),
+        ("written to /tmp/ahv-out", True),
+        ("C:\\Users\\carol\\ahv", True),
+        ("D:\\projects\\ahv", True),
+        ("/var/folders/xy/T/", True),
+        ("/work/main/src", True),
+        ("src/ahv/tmp/x and ./tmp/out", False),
+        ("docs/controller.md and tests/test_x.py", False),
+        ("1/s, m/s^2, rad/s", False),
+        ("https://example.org/home/page", False),
+    ],
+)
+def test_the_absolute_path_pattern(text, found):
+    """The pattern itself: it must catch each kind of machine path and leave repository paths alone."""
+    assert bool(ABSOLUTE_PATHS.search(text)) is found
+
+
 def test_model_notes_have_every_cited_section():
     """Every "model notes §x.y" cited in code, tests and docs exists in docs/model-notes.md."""
-    import re
-
     notes = (ROOT / "docs" / "model-notes.md").read_text(encoding="utf-8")
     headings = set(re.findall(r"^#{2,3} (\d+(?:\.\d+)?)[. ]", notes, flags=re.M))
     questions = set(re.findall(r"^- \*\*(13\.\d+)[ .]", notes, flags=re.M))
