@@ -41,6 +41,7 @@ from ahv.table import (
     AXIS_NAMES,
     AXIS_UNITS,
     CHOKE_AXES,
+    ETA_EXTRAPOLATION_STEPS,
     GRIDS,
     OUTPUT_UNITS,
     OUTPUT_VARIABLES,
@@ -415,6 +416,106 @@ def test_lookup_matches_regular_grid_interpolator(coarse):
     assert n_checked > 6 * 1000  # most of the coarse box is below the choking limit
 
 
+def test_eta_extrapolation_matches_regular_grid_interpolator(coarse):
+    """Beyond the eta axes (half a step, ``ETA_EXTRAPOLATION_STEPS``) the lookup continues the edge cell's
+    multilinear interpolant: scipy's RegularGridInterpolator with ``fill_value=None`` (its linear
+    extrapolation) is the oracle, as in the test above, for the forces and for the choking limit."""
+    axes = [coarse.grid.nodes(a) for a in AXIS_NAMES]
+    box = {a: (coarse.grid.start[k], coarse.grid.stop[k]) for k, a in enumerate(AXIS_NAMES)}
+    rng = np.random.default_rng(12)
+    pts = _random_coords(rng, box, 2000)
+    for k in (3, 4):  # each point beyond one end of eta_f and of eta_a, by up to half a step
+        lo, hi = coarse.valid_range(k)
+        beyond = rng.uniform(0.0, 0.5 * coarse.grid.step[k], len(pts))
+        pts[:, k] = np.where(rng.random(len(pts)) < 0.5, lo + beyond, hi - beyond)
+        assert np.all((pts[:, k] < box[AXIS_NAMES[k]][0]) | (pts[:, k] > box[AXIS_NAMES[k]][1]))
+    prior = np.exp(axes[0] / ALTITUDE_SCALE_M)[:, None] / axes[1][None, :]
+    prior = prior[(slice(None), slice(None)) + (None,) * 5]
+    limit_rgi = RegularGridInterpolator(
+        axes[:4], coarse.choke.reshape(coarse.grid.n[:4]), bounds_error=False, fill_value=None
+    )
+    limit = limit_rgi(pts[:, :4])
+    n_checked = 0
+    for j in range(6):
+        values = coarse.data[:, j].reshape(coarse.grid.shape).astype(np.float64)
+        rgi = RegularGridInterpolator(
+            axes, values * prior, method="linear", bounds_error=False, fill_value=None
+        )
+        expect = rgi(pts) * np.exp(-pts[:, 0] / ALTITUDE_SCALE_M) * pts[:, 1]
+        scale = np.nanmax(np.abs(values))
+        for p, e, pc in zip(pts, expect, limit, strict=True):
+            *out, status = _kernel(coarse, p)
+            if j == 0:
+                assert coarse.phi_choke(*_state(p)[:4]) == pytest.approx(pc, rel=1e-12, abs=1e-12)
+            if p[6] >= pc + 1e-12 or np.isnan(e):
+                assert status == CHOKED
+            elif p[6] < pc - 1e-12:
+                assert status == OK
+                assert abs(out[j] - e) <= 1e-12 * max(abs(e), scale)
+                n_checked += 1
+    assert n_checked > 6 * 800
+
+
+EXTRAPOLATION_BOX = {
+    "altitude_m": (20_000.0, 26_000.0),
+    "mach": (8.5, 9.5),
+    "alpha_deg": (-1.5, 1.5),
+    "eta_f": (-5.0, 5.0),
+    "eta_a": (-8.0, 4.0),
+    "delta_e_deg": (-6.0, 15.0),
+    "phi": (0.0, 0.45),
+}
+"""States around the aeroelastic transient of ``ptsmc_plus`` from M 9 / 22 km (envelope-sweep-plus: on the
+direct forces eta_f reaches -6.5 and eta_a -8.1, beyond the default grid's -5 and -8), with the eta axes
+ending at the default grid's lower ends."""
+
+
+@pytest.mark.parametrize("axis", ["eta_f", "eta_a"])
+def test_accuracy_beyond_the_eta_axes(axis):
+    """The half step of linear extrapolation beyond the default grid's eta axes against the direct forces.
+
+    Two measures (RMS and max in % of each output's scale, as test_accuracy_near_trim): (1) every
+    coordinate random, the extrapolated axis in the half step below its first node: RMS within the 1 %
+    of the accuracy test (measured 0.06-0.28 %, as inside the axis); (2) the extrapolation alone, every
+    other coordinate on a node: max error <= 0.5 % (measured 0.30-0.33 % on drag; 2-3 x the interpolation
+    error along the same axis inside it, as the linear continuation of a smooth function over half a step
+    does).
+    """
+    k = AXIS_NAMES.index(axis)
+    table = build_table(MODEL, GRIDS["default"].subgrid(**EXTRAPOLATION_BOX), progress=False)
+    assert table.grid.start[k] == GRIDS["default"].start[k]  # the subgrid ends where the default grid does
+    lo, _ = table.valid_range(k)
+    band = (lo, table.grid.start[k])
+    rng = np.random.default_rng(20261225)
+    pts = _random_coords(rng, EXTRAPOLATION_BOX | {axis: band}, 1000)
+    direct, looked_up = [], []
+    for p in pts:
+        try:
+            direct.append(dataclasses.astuple(MODEL.evaluate(*_state(p)))[:6])
+        except EnvelopeError:  # a choked state (the box reaches Phi = 0.45 at M 8.5)
+            continue
+        looked_up.append(dataclasses.astuple(table.lookup(*_state(p)))[:6])
+    assert len(direct) > 800
+    title = f"\n{axis} extrapolated, all coordinates random"
+    rms = _error_table(title, np.array(direct), np.array(looked_up), sign_change_ok=True)
+    assert max(rms.values()) <= 1.0, rms
+    nodes = [table.grid.nodes(a) for a in AXIS_NAMES]
+    direct, looked_up = [], []
+    for _ in range(600):
+        p = np.array([rng.choice(v) for v in nodes])
+        p[k] = rng.uniform(*band)
+        try:
+            direct.append(dataclasses.astuple(MODEL.evaluate(*_state(p)))[:6])
+        except EnvelopeError:
+            continue
+        looked_up.append(dataclasses.astuple(table.lookup(*_state(p)))[:6])
+    direct, looked_up = np.array(direct), np.array(looked_up)
+    scales, _ = _output_scales(direct, sign_change_ok=True)
+    worst = 100.0 * np.abs(looked_up - direct).max(axis=0) / scales
+    print(f"{axis} extrapolation alone, max % of scale:", np.round(worst, 3))
+    assert worst.max() <= 0.5, worst
+
+
 def test_lookup_reproduces_nodes_exactly(coarse):
     ok = np.flatnonzero(coarse.status == OK)
     for flat in np.random.default_rng(5).choice(ok, 200, replace=False):
@@ -435,12 +536,16 @@ def test_lookup_returns_forces(coarse):
 def test_out_of_range_names_axis_and_range(coarse):
     a = us1976_kernel(26_000.0)[3]
     base = (26_000.0, 8.0 * a, 3.0 * DEG, 6.0, 2.0, 10.0 * DEG, 0.2)
+    assert coarse.eta_extrapolation == ETA_EXTRAPOLATION_STEPS == 0.5
+    # the eta axes accept half a step beyond their nodes (linear extrapolation), the others end at them
+    f_lo = -5.0 - 0.5 * coarse.grid.step[3]
+    a_hi = 16.0 + 0.5 * coarse.grid.step[4]
     cases = {
         0: (45_000.0, "altitude_m", "[14000, 38000]"),
         1: (12.0 * a, "mach", "[4, 11]"),
         2: (12.0 * DEG, "alpha_deg", "[-3, 9]"),
-        3: (-6.0, "eta_f", "[-5, 25]"),
-        4: (17.0, "eta_a", "[-8, 16]"),
+        3: (f_lo - 0.01, "eta_f", f"[{f_lo:g}, {25.0 + 0.5 * coarse.grid.step[3]:g}]"),
+        4: (a_hi + 0.01, "eta_a", f"[{-8.0 - 0.5 * coarse.grid.step[4]:g}, {a_hi:g}]"),
         5: (-31.0 * DEG, "delta_e_deg", "[-30, 30]"),
         6: (0.7, "phi", "[0, 0.6]"),
     }
@@ -450,8 +555,22 @@ def test_out_of_range_names_axis_and_range(coarse):
         with pytest.raises(EnvelopeError, match=axis) as info:
             coarse.lookup(*state)
         assert rng in str(info.value)
-    # at the edge (within 1e-9 of a step) is in range
+        assert list(info.value.detail()["valid_range"]) == list(coarse.valid_range(k))
+        if k in (3, 4):
+            assert "extrapolated linearly by 0.5 step" in str(info.value)
+            assert coarse.valid_range(k) != (coarse.grid.start[k], coarse.grid.stop[k])
+        else:
+            assert coarse.valid_range(k) == (coarse.grid.start[k], coarse.grid.stop[k])
+    # at the edge (within 1e-9 of a step) is in range, on the eta axes at the end of the band too
     coarse.lookup(38_000.0 * (1 + 1e-15), 8.0 * us1976_kernel(38_000.0)[3], *base[2:])
+    coarse.lookup(*base[:3], f_lo * (1 + 1e-15), a_hi * (1 + 1e-15), *base[5:])
+    # without extrapolation the eta axes end at their nodes
+    plain = ForceTable(coarse.grid, coarse.data, coarse.status, choke=coarse.choke, eta_extrapolation=0.0)
+    with pytest.raises(EnvelopeError, match="does not extrapolate"):
+        plain.lookup(*base[:3], -5.01, *base[4:])
+    for bad in (-0.1, 1.5, math.nan):
+        with pytest.raises(ConfigError, match="eta_extrapolation"):
+            ForceTable(coarse.grid, coarse.data, coarse.status, choke=coarse.choke, eta_extrapolation=bad)
 
 
 def test_clip_policy_returns_edge_value(coarse):

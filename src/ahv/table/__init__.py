@@ -110,15 +110,20 @@ varies gently with h), and in Mach with weights that scale with M (:func:`mach_w
 ~ p M). Node values are reproduced exactly. Built tables hold node values rounded to float32 (their files
 store float32), as float64 in memory: the lookup is faster on float64 nodes.
 
-By default (``policy="error"``) a coordinate outside its axis (beyond a tolerance of 1e-9 of the step)
+The two beam axes reach half a step beyond their end nodes (:data:`ETA_EXTRAPOLATION_STEPS`,
+``ForceTable(eta_extrapolation=...)``; 0 turns it off): there the edge cell's interpolant continues linearly
+(the forces and the choking limit), so a survivable aeroelastic transient just past the grid does not end a
+run. :meth:`ForceTable.valid_range` gives each axis's accepted range.
+
+By default (``policy="error"``) a coordinate outside that range (beyond a tolerance of 1e-9 of the step)
 returns ``BELOW_RANGE`` / ``ABOVE_RANGE`` and :meth:`ForceTable.lookup` raises
 :class:`~ahv.errors.EnvelopeError` naming the axis, the value and the range. Phi at or above the
 interpolated limit returns ``CHOKED`` (:class:`~ahv.errors.ThermalChokingError`, with the limit in the
 message). A cell with a NaN corner of non-zero weight (a node where the model fails for another reason,
 e.g. a detached shock; for a version-1 table also the choked nodes) returns ``CHOKED`` too, and the
 wrapper raises the class matching the corner nodes' stored status (:class:`~ahv.errors.DetachedShockError`,
-...). ``policy="clip"`` clamps each coordinate to its axis range instead (the table is constant beyond
-its edges); it is never applied unless asked for.
+...). ``policy="clip"`` clamps each coordinate to that range instead (the table is constant beyond it); it is
+never applied unless asked for.
 """
 
 from ahv.forces.model import choking_limit_kernel
@@ -128,6 +133,7 @@ from ahv.table.forcetable import CHOKE_AXES, DEFAULT_SOURCE, SCHEMA_VERSION, For
 from ahv.table.grid import (
     AXIS_NAMES,
     AXIS_UNITS,
+    ETA_EXTRAPOLATION_STEPS,
     GRIDS,
     OUTPUT_UNITS,
     OUTPUT_VARIABLES,
@@ -158,6 +164,7 @@ __all__ = [
     "CORNER_CACHE_SIZE",
     "DEFAULT_SOURCE",
     "DESIGN_CACHE_SIZE",
+    "ETA_EXTRAPOLATION_STEPS",
     "GRIDS",
     "OUTPUT_UNITS",
     "OUTPUT_VARIABLES",

@@ -33,6 +33,7 @@ from ahv.table.grid import (
     AXIS_NAMES,
     AXIS_UNITS,
     DIMENSIONLESS_UNITS,
+    ETA_EXTRAPOLATION_STEPS,
     N_AXES,
     N_CORNERS,
     N_OUT,
@@ -98,6 +99,9 @@ class ForceTable:
         The thermal-choking limit Phi_choke at the (altitude, Mach, alpha, eta_f) nodes, C order
         (converted to C-contiguous float64); NaN = no limit there (the model fails for another reason),
         +inf = never chokes. Omitted: a schema-1 table, whose choking is read from its NaN nodes.
+    eta_extrapolation : float, default :data:`~ahv.table.grid.ETA_EXTRAPOLATION_STEPS` (0.5)
+        How far [axis steps, 0 to 1] lookups extrapolate linearly beyond each end of the eta_f and eta_a
+        axes (the choking limit along eta_f too); 0: those axes end at their nodes like the others.
 
     Attributes
     ----------
@@ -113,6 +117,7 @@ class ForceTable:
         attrs: Mapping[str, Any] | None = None,
         path: str | os.PathLike[str] | None = None,
         choke: np.ndarray | None = None,
+        eta_extrapolation: float = ETA_EXTRAPOLATION_STEPS,
     ) -> None:
         if not isinstance(grid, TableGrid):
             raise ConfigError(f"ForceTable grid must be a TableGrid, got {type(grid).__name__}")
@@ -146,7 +151,16 @@ class ForceTable:
         self.n = np.array(grid.n, dtype=np.int64)
         self.choke = choke  # Phi_choke at the (h, M, alpha, eta_f) nodes; empty: from the NaN nodes
         self._kernel_choke = _with_cell_bounds(choke, grid.n[:4])
-        self._kernel_step = np.concatenate([self.step, 1.0 / self.step])  # (ahv.table.kernels.inverse_step)
+        # the steps, their reciprocals (kernels.inverse_step) and each axis's extrapolation margin in steps
+        # (kernels.extrapolation: the eta axes only)
+        self.eta_extrapolation = float(eta_extrapolation)
+        if not 0.0 <= self.eta_extrapolation <= 1.0:
+            raise ConfigError(
+                f"ForceTable eta_extrapolation={eta_extrapolation!r} must be in [0, 1] (axis steps)"
+            )
+        margins = np.zeros(N_AXES)
+        margins[3] = margins[4] = self.eta_extrapolation
+        self._kernel_step = np.concatenate([self.step, 1.0 / self.step, margins])
         for arr in (self.data, self.status, self.start, self.step, self.n, self.choke, self._kernel_choke,
                     self._kernel_step):  # fmt: skip
             arr.setflags(write=False)
@@ -191,8 +205,9 @@ class ForceTable:
                 CHOKED
             )
         sliced = ForceTable(
-            grid, data, status, attrs=self.attrs | {"derived": "eta_f = eta_a = 0 slice"}, choke=choke
-        )
+            grid, data, status, attrs=self.attrs | {"derived": "eta_f = eta_a = 0 slice"}, choke=choke,
+            eta_extrapolation=0.0,  # its eta "axes" {0, 1} are not coordinates: only eta = 0 is looked up
+        )  # fmt: skip
         self._rigid_slice = sliced
         return sliced
 
@@ -200,7 +215,9 @@ class ForceTable:
     def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(start, step, n, data, choke)``: the arguments of :func:`table_lookup_kernel` after the state.
 
-        ``step`` is :attr:`step` followed by its reciprocals (:func:`~ahv.table.kernels.inverse_step`).
+        ``step`` is :attr:`step` followed by its reciprocals (:func:`~ahv.table.kernels.inverse_step`) and
+        each axis's extrapolation margin in steps (:func:`~ahv.table.kernels.extrapolation`; the eta axes'
+        :attr:`eta_extrapolation`, 0 elsewhere).
         ``choke`` is :attr:`choke` followed by a lower bound of the limit per (h, M, alpha, eta_f) cell, at
         its lowest node's index (the smallest of its 16 corners; -inf where a corner is NaN), with which the
         lookup kernels skip the interpolation of the limit for a Phi below it.
@@ -301,7 +318,7 @@ class ForceTable:
             )
         flag = policy_flag(policy)
         args = tuple(float(x) for x in (altitude_m, velocity_m_s, alpha, eta_f))
-        pc, status = choke_lookup_kernel(*args, self.start, self.step, self.n, self.choke, flag)
+        pc, status = choke_lookup_kernel(*args, self.start, self._kernel_step, self.n, self.choke, flag)
         if status == OK:
             return float(pc)
         state = (*args, self.grid.start[4], self.grid.start[5] * DEG, self.grid.start[6])
@@ -329,7 +346,15 @@ class ForceTable:
 
     def _locate(self, k: int, x: float, flag: int) -> tuple[int, float, int]:
         """Cell, fraction and status of coordinate x on axis k, as the lookup kernels locate it."""
-        return locate(x, self.start[k], self._kernel_step[N_AXES + k], self.n[k], flag)
+        margin = float(self._kernel_step[2 * N_AXES + k])
+        return locate(x, self.start[k], self._kernel_step[N_AXES + k], self.n[k], flag, margin)
+
+    def valid_range(self, axis: int | str) -> tuple[float, float]:
+        """The coordinates a lookup accepts on ``axis`` (index or name of :data:`AXIS_NAMES`): the axis's
+        first and last node, widened on the eta axes by :attr:`eta_extrapolation` steps at each end."""
+        k = AXIS_NAMES.index(axis) if isinstance(axis, str) else int(axis)
+        margin = float(self._kernel_step[2 * N_AXES + k]) * self.grid.step[k]
+        return float(self.grid.start[k] - margin), float(self.grid.stop[k] + margin)
 
     def _coordinates(self, state: tuple[float, ...]) -> tuple[float, ...]:
         h, v, alpha, eta_f, eta_a, delta_e, phi = state
@@ -357,7 +382,7 @@ class ForceTable:
                     break
                 _, _, st = self._locate(k, coords[k], flag)
                 if st != OK:
-                    lo, hi = self.grid.start[k], self.grid.stop[k]
+                    lo, hi = self.valid_range(k)
                     side = "below" if st == BELOW_RANGE else "above"
                     unit = "" if AXIS_UNITS[axis] in DIMENSIONLESS_UNITS else f" {AXIS_UNITS[axis]}"
                     extra = ""
@@ -365,10 +390,16 @@ class ForceTable:
                         extra = f" (velocity_m_s={state[1]:.6g} / a={state[1] / coords[1]:.6g} m/s at h)"
                     elif axis in ("alpha_deg", "delta_e_deg"):
                         extra = f" ({'alpha' if k == 2 else 'delta_e'}={state[k]:.6g} rad)"
+                    if lo == self.grid.start[k] and hi == self.grid.stop[k]:
+                        how = "the table does not extrapolate (policy='clip' clamps to the edge)"
+                    else:
+                        how = (
+                            f"the nodes span [{self.grid.start[k]:.6g}, {self.grid.stop[k]:.6g}], "
+                            f"extrapolated linearly by {self.eta_extrapolation:g} step at each end"
+                        )
                     raise EnvelopeError(
                         f"{function}: {axis}={coords[k]:.6g}{extra} is {side} the table axis "
-                        f"{axis!r} range [{lo:.6g}, {hi:.6g}]{unit} at {where}; the table "
-                        f"does not extrapolate (policy='clip' clamps to the edge)",
+                        f"{axis!r} range [{lo:.6g}, {hi:.6g}]{unit} at {where}; {how}",
                         variable=axis,
                         value=float(coords[k]),
                         valid_range=(float(lo), float(hi)),
@@ -381,7 +412,9 @@ class ForceTable:
                 valid_range=(Z_MIN_M, Z_MAX_M),
             )
         if status == CHOKED and self.choke.size:
-            limit, st = choke_lookup_kernel(*state[:4], self.start, self.step, self.n, self.choke, flag)
+            limit, st = choke_lookup_kernel(
+                *state[:4], self.start, self._kernel_step, self.n, self.choke, flag
+            )
             if st == OK and state[6] >= limit:
                 raise ThermalChokingError(
                     f"{function}: phi={state[6]:.6g} is at or above the thermal-choking limit "

@@ -47,6 +47,13 @@ _POLICIES = {"error": POLICY_ERROR, "clip": POLICY_CLIP}
 
 EDGE_TOL = 1e-9
 """Tolerance in units of the step: at the axis edges (out of range) and for snapping onto a node."""
+ETA_EXTRAPOLATION_STEPS = 0.5
+"""How far [in axis steps] a lookup extrapolates linearly beyond each end of the two beam axes (eta_f,
+eta_a); every other axis ends at its last node. Choice (docs/force-table.md, "Beyond the eta axes"): a
+survivable aeroelastic transient at high dynamic pressure (``ptsmc_plus`` from M 9 / 22 km: eta_f down to
+-6.5, eta_a to -8.1 on the direct forces) leaves the default grid's -5..25 and -8..16; the generalised
+forces are smooth in eta, so the edge cell's linear continuation over half a step stays within the
+measured error bound of the test, where a wider grid would cost nodes (the cache's 500 MB budget)."""
 N_AXES = 7
 N_OUT = 6
 N_CORNERS = 1 << N_AXES

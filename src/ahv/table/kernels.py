@@ -172,27 +172,44 @@ def inverse_step(step, k):
 
 
 @kernel(inline=True)
-def locate(x, start, inv_step, n, policy):
-    """Cell index i (0 <= i <= n - 2), fraction t in [0, 1] and status of coordinate x on a uniform axis
+def extrapolation(step, k):
+    """How far [in steps of axis k] a lookup extrapolates linearly beyond each end of axis k: from the
+    margins that follow the reciprocals (:attr:`ForceTable.kernel_arrays`; the eta axes only, by default
+    :data:`ahv.table.grid.ETA_EXTRAPOLATION_STEPS`), or 0 (no extrapolation)."""
+    return step[2 * N_AXES + k] if step.size > 2 * N_AXES else 0.0
+
+
+@kernel(inline=True)
+def locate(x, start, inv_step, n, policy, extra=0.0):
+    """Cell index i (0 <= i <= n - 2), fraction t and status of coordinate x on a uniform axis
     (``inv_step``: the reciprocal of its spacing, :func:`inverse_step`).
 
-    Within ``EDGE_TOL`` steps of a node, x snaps onto it, so node values are reproduced exactly and a
-    lookup on a node never touches a neighbouring NaN node.
+    t is in [0, 1] inside the axis; up to ``extra`` steps beyond an end (:func:`extrapolation`), the edge
+    cell's t runs to ``-extra`` or ``1 + extra``: the multilinear weights then extrapolate that cell
+    linearly. Farther out the status is ``BELOW_RANGE`` / ``ABOVE_RANGE`` (policy error), or x is clamped to
+    the end of that band (policy clip). Within ``EDGE_TOL`` steps of a node, x snaps onto it, so node values
+    are reproduced exactly and a lookup on a node never touches a neighbouring NaN node.
     """
     s = (x - start) * inv_step
     last = n - 1
     if s < 0.0:
-        if s < -EDGE_TOL and policy != POLICY_CLIP:
-            return 0, 0.0, BELOW_RANGE
-        s = 0.0
+        if s < -extra - EDGE_TOL:
+            if policy != POLICY_CLIP:
+                return 0, 0.0, BELOW_RANGE
+            s = -extra
+        elif s < -extra:
+            s = -extra
     elif s > last:
-        if s > last + EDGE_TOL and policy != POLICY_CLIP:
-            return 0, 0.0, ABOVE_RANGE
-        s = float(last)
+        if s > last + extra + EDGE_TOL:
+            if policy != POLICY_CLIP:
+                return 0, 0.0, ABOVE_RANGE
+            s = last + extra
+        elif s > last + extra:
+            s = last + extra
     r = math.floor(s + 0.5)
     if abs(s - r) < EDGE_TOL:
         s = r
-    i = int(s)
+    i = int(s)  # towards zero: a coordinate up to one step below the axis lies in the first cell
     if i > n - 2:
         i = n - 2
     return i, s - i, OK
@@ -216,7 +233,7 @@ def locate_flight(h, v, alpha, eta_f, start, step, n, policy):
     i2, t2, st = locate(alpha * PER_DEG, start[2], inverse_step(step, 2), n[2], policy)
     if st != OK:
         return 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, st
-    i3, t3, st = locate(eta_f, start[3], inverse_step(step, 3), n[3], policy)
+    i3, t3, st = locate(eta_f, start[3], inverse_step(step, 3), n[3], policy, extrapolation(step, 3))
     return i0, i1, i2, i3, t0, t1, t2, t3, st
 
 
@@ -226,7 +243,7 @@ def locate_state(h, v, alpha, eta_f, eta_a, start, step, n, policy):
     i0, i1, i2, i3, t0, t1, t2, t3, st = locate_flight(h, v, alpha, eta_f, start, step, n, policy)
     if st != OK:
         return 0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, st
-    i4, t4, st = locate(eta_a, start[4], inverse_step(step, 4), n[4], policy)
+    i4, t4, st = locate(eta_a, start[4], inverse_step(step, 4), n[4], policy, extrapolation(step, 4))
     return i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, st
 
 
@@ -266,9 +283,14 @@ def _at_or_above_limit(phi, i0, i1, i2, i3, t0, t1, t2, t3, n, choke):
     corners, -inf where one is NaN; :attr:`ForceTable.kernel_arrays`): the interpolant, a convex
     combination of the corners, is not below it, so a ``phi`` under it is decided by one load instead of
     16 (most lookups of a simulation). To the last ulp of the contracted sum the decision is the same.
+    Where eta_f extrapolates (``t3`` outside [0, 1]) the weights are not convex: the bound is not used.
     """
     m = n[0] * n[1] * n[2] * n[3]
-    if choke.size == 2 * m and phi < choke[m + ((i0 * n[1] + i1) * n[2] + i2) * n[3] + i3]:
+    if (
+        choke.size == 2 * m
+        and 0.0 <= t3 <= 1.0
+        and phi < choke[m + ((i0 * n[1] + i1) * n[2] + i2) * n[3] + i3]
+    ):
         return False
     return phi >= _choke_sum(i0, i1, i2, i3, t0, t1, t2, t3, n, choke)
 
