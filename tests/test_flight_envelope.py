@@ -98,6 +98,28 @@ def test_throttle_saturates_at_the_choking_limit_instead_of_stopping(m6_direct):
     assert abs(m["final_V_error_m_s"]) < 1.0  # still tracks (the climb raises the limit to ~0.52)
 
 
+def test_the_controller_measures_the_design_models_limit(m6_direct):
+    """Issue 21: the ``phi_max`` a controller sees is what a flight computer can compute -- the choking limit
+    of its nominal design model at the measured h, V, alpha with eta_f = 0 (eta is not measured) -- while
+    the actuator stops at the plant's true limit (at its true eta_f). Both are recomputed in Python from the
+    saved states (the saved rows fall on the 10-ms evaluations of the limit)."""
+    r = m6_direct
+    c = r.channels
+    est, stop = c["phi_limit_est"], c["phi_limit"]
+    for i in range(0, r.t.size, 997):
+        limit0 = MODEL.phi_choke(c["h"][i], c["V"][i], c["alpha"][i], 0.0)
+        assert est[i] == pytest.approx(min(0.55, 0.98 * limit0), rel=1e-12)
+        assert stop[i] == pytest.approx(
+            min(0.55, 0.98 * MODEL.phi_choke(c["h"][i], c["V"][i], c["alpha"][i], c["eta_f"][i])), rel=1e-12
+        )
+    # eta_f > 0 (1 to 6.4 in this run) lowers the limit (dPhi_choke / deta_f < 0): the estimate is the higher
+    assert np.all(c["eta_f"] > 0.5) and np.all(est >= stop) and 1e-3 < np.max(est - stop) < 0.02
+    assert np.all(c["phi"] <= stop + 1e-12)  # the plant enforces the true limit
+    m = compute_metrics(r)  # the command excess is measured against the true limit
+    excess = np.max(np.maximum(c["phi_cmd"] - stop, 0.0 - c["phi_cmd"]))
+    assert m["phi_cmd_excess_max"] == pytest.approx(excess, rel=1e-12)
+
+
 def test_without_the_choking_limit_the_run_stops_and_names_phi():
     s = changed(
         "fig3",
@@ -122,6 +144,8 @@ def test_throttle_limit_on_the_table_is_the_tables_limit(table):
     for i in range(0, r.t.size, 199):
         pc = table.phi_choke(c["h"][i], c["V"][i], c["alpha"][i], c["eta_f"][i])
         assert c["phi_limit"][i] == pytest.approx(min(0.55, 0.98 * pc), rel=1e-12)
+        pc0 = table.phi_choke(c["h"][i], c["V"][i], c["alpha"][i], 0.0)  # the design model: the eta = 0 slice
+        assert c["phi_limit_est"][i] == pytest.approx(min(0.55, 0.98 * pc0), rel=1e-12)
     assert np.all(c["phi"] <= c["phi_limit"] + 1e-12)
 
 

@@ -52,9 +52,9 @@ def assert_same(a: SimResult, b: SimResult) -> None:
 
 # --- construction -------------------------------------------------------------------------------------
 def test_channel_list_and_units_match_the_contract():
-    # 23 channels of every run; the paper's controller adds its 8 (q_c ... d_hat_q), the LQR its 4, ptsmc_plus
+    # 24 channels of every run; the paper's controller adds its 8 (q_c ... d_hat_q), the LQR its 4, ptsmc_plus
     # its 15 (V_ref ... windup_V, with the paper's names for the paper's loops)
-    assert len(CHANNELS) == 23 and len(set(CHANNELS)) == 23
+    assert len(CHANNELS) == 24 and len(set(CHANNELS)) == 24
     from ahv.control.lqr import LQRController
     from ahv.control.ptsmc import PaperController
     from ahv.control.ptsmc_plus import PlusController
@@ -73,6 +73,8 @@ def test_channel_list_and_units_match_the_contract():
         "delta_e_dot": "rad/s",
         "phi": "-",
         "phi_dot": "1/s",
+        "phi_limit": "-",
+        "phi_limit_est": "-",
         "lift": "N/m",
         "moment": "N m/m",
     }

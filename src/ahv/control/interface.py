@@ -5,11 +5,14 @@ At every controller sample the simulation calls the controller with
 * ``t`` [s], the time;
 * ``y``, the measured outputs by name (:data:`MEASUREMENTS`): ``V`` [m/s], ``alpha`` [rad], ``q`` [rad/s],
   ``h`` [m], ``theta`` [rad], ``gamma = theta - alpha`` [rad], the actuator positions ``delta_e`` [rad] and
-  ``phi`` [-], and ``phi_max`` [-], the throttle's upper limit at this sample (min of paper Table 5's 0.55
-  and the thermal-choking limit less a margin). The flexible states ``eta_f``, ``eta_f_dot``, ``eta_a``,
-  ``eta_a_dot`` (:data:`FLEX_MEASUREMENTS`) are measured only for a controller that declares
-  ``measures_flex = True``; by default they are not (NaN in the compiled vector), as in the paper, whose
-  controller "assumes that these coordinates are unmeasurable" (Section 5);
+  ``phi`` [-], and ``phi_max`` [-], the throttle's upper limit at this sample as a flight computer can
+  compute it: min of paper Table 5's 0.55 and the thermal-choking limit less a margin, the limit evaluated
+  on the controller's design model (nominal forces) at the measured h, V and alpha with eta_f = 0 (eta is
+  not measured). The actuator itself stops at the true limit (the plant's, at its true eta_f), saved as the
+  ``phi_limit`` channel beside this estimate (``phi_limit_est``). The flexible states ``eta_f``,
+  ``eta_f_dot``, ``eta_a``, ``eta_a_dot`` (:data:`FLEX_MEASUREMENTS`) are measured only for a controller
+  that declares ``measures_flex = True``; by default they are not (NaN in the compiled vector), as in the
+  paper, whose controller "assumes that these coordinates are unmeasurable" (Section 5);
 * ``r``, the commands by name (:data:`COMMANDS`): ``V_cmd`` [m/s], ``alpha_cmd`` [rad], ``h_cmd`` [m] and
   their rates (``V_cmd_dot``, ...), after the scenario's optional prefilter; ``h_cmd`` is the trim altitude
   plus the scenario's altitude segments (none: hold),

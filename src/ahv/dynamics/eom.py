@@ -113,8 +113,9 @@ def forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, tab_choke, dia
 
 
 @kernel
-def choke_limit_at(x, fp, dp, tab_start, tab_step, tab_n, tab_choke):
-    """(Phi_choke, status): the combustor's thermal-choking limit at ``x`` from the plant's force source.
+def choke_limit_at(h, v, alpha, eta_f, fp, dp, tab_start, tab_step, tab_n, tab_choke):
+    """(Phi_choke, status): the combustor's thermal-choking limit at (h, V, alpha, eta_f) from a model's
+    force source (``fp``, ``dp`` and the table arrays of the plant, or of the design model).
 
     The table's interpolated limit (:func:`ahv.table.choke_lookup_kernel`, the value its lookup refuses
     states at) or the direct model's (:func:`ahv.forces.model.choking_limit_kernel`); it depends on h, V,
@@ -122,10 +123,9 @@ def choke_limit_at(x, fp, dp, tab_start, tab_step, tab_n, tab_choke):
     """
     if dp[DP.FORCE_SOURCE] > 0.5:
         return choke_lookup_kernel(
-            x[S.H], x[S.V], x[S.ALPHA], x[S.ETA_F], tab_start, tab_step, tab_n, tab_choke,
-            int(dp[DP.TABLE_POLICY]),
-        )  # fmt: skip
-    return choking_limit_kernel(x[S.H], x[S.V], x[S.ALPHA], x[S.ETA_F], fp)
+            h, v, alpha, eta_f, tab_start, tab_step, tab_n, tab_choke, int(dp[DP.TABLE_POLICY])
+        )
+    return choking_limit_kernel(h, v, alpha, eta_f, fp)
 
 
 @kernel

@@ -45,14 +45,16 @@ from ahv.table.kernels import new_corner_cache
 BASE_CHANNELS = (
     "V", "alpha", "q", "h", "theta", "eta_f", "eta_f_dot", "eta_a", "eta_a_dot",
     "delta_e", "delta_e_dot", "phi", "phi_dot",
-    "V_cmd", "alpha_cmd", "h_cmd", "delta_e_cmd", "phi_cmd", "phi_limit",
+    "V_cmd", "alpha_cmd", "h_cmd", "delta_e_cmd", "phi_cmd", "phi_limit", "phi_limit_est",
     "lift", "drag", "thrust", "moment",
 )  # fmt: skip
-"""Channels every run saves (SI, radians), in column order; the controller's channels follow."""
+"""Channels every run saves (SI, radians), in column order; the controller's channels follow. ``phi_limit``
+is the throttle's true upper stop (the plant's), ``phi_limit_est`` the ``phi_max`` the controller measured
+(:func:`throttle_limit` on the design model)."""
 BASE_CHANNEL_UNITS = (
     "m/s", "rad", "rad/s", "m", "rad", "-", "1/s", "-", "1/s",
     "rad", "rad/s", "-", "1/s",
-    "m/s", "rad", "m", "rad", "-", "-",
+    "m/s", "rad", "m", "rad", "-", "-", "-",
     "N/m", "N/m", "N/m", "N m/m",
 )  # fmt: skip
 N_BASE = len(BASE_CHANNELS)
@@ -139,18 +141,22 @@ def rk4_step(model, z, cmd, t, dt, fp, dp, ap, dist, ts, tst, tn, td, tc, acc, k
 
 
 @kernel(inline=True)
-def throttle_limit(z, fp, dp, ap, ts, tst, tn, tc):
-    """The throttle's upper position limit at state ``z``: ``min(phi_max, (1 - margin) Phi_choke)``.
+def throttle_limit(h, v, alpha, eta_f, fp, dp, ap, ts, tst, tn, tc):
+    """The throttle's upper position limit at (h, V, alpha, eta_f): ``min(phi_max, (1 - margin) Phi_choke)``.
 
     Paper Table 5's "throttle thermally choked limitation" (:mod:`ahv.dynamics.actuators`): the constant
-    ``ap[8]`` = 0.55, lowered to the combustor's choking limit from the plant's force source less the
+    ``ap[8]`` = 0.55, lowered to the combustor's choking limit from a model's force source less the
     margin ``ap[11]`` when ``ap[10]`` is set, never below the lower limit ``ap[7]``. Where the source has
     no limit (never chokes: inf; a table without one, schema 1; a state it rejects for another reason,
     which then stops the run at the force evaluation), the constant.
+
+    :func:`run_steps` evaluates it twice: on the plant at its true state (the actuator's stop), and on the
+    controller's design model at the measured states with eta_f = 0 (the ``phi_max`` measurement: what a
+    flight computer can compute, since eta is not measured and the plant's true forces are unknown to it).
     """
     hi = ap[8]
     if ap[10] > 0.5:
-        pc, st = choke_limit_at(z, fp, dp, ts, tst, tn, tc)
+        pc, st = choke_limit_at(h, v, alpha, eta_f, fp, dp, ts, tst, tn, tc)
         if st == OK and math.isfinite(pc):
             hi = min(hi, max((1.0 - ap[11]) * pc, ap[7]))
     return hi
@@ -258,9 +264,12 @@ def run_steps(
     """
     decay = math.exp(-dt / tau_pre) if tau_pre > 0.0 else 0.0
     limit_every = max(1, int(round(THROTTLE_LIMIT_PERIOD_S / dt)))
-    phi_limit = y[Y.PHI_MAX] if resume else ap[8]  # a resumed call holds the limit of its last sample
-    for i in range(N_AP):  # the actuator parameters with the throttle's moving limit at apw[8]
+    # a resumed call holds the limits of its last sample: the measured one in y, the true one in apw[8]
+    phi_est = y[Y.PHI_MAX] if resume else ap[8]
+    phi_stop = apw[8] if resume else ap[8]
+    for i in range(N_AP):  # the actuator parameters with the throttle's moving (true) limit at apw[8]
         apw[i] = ap[i]
+    apw[8] = phi_stop
     n_c = c.size
     n_diag = diag.size
     step = step0
@@ -280,8 +289,11 @@ def run_steps(
             ):
                 return rows, DIVERGED, step
             if step % limit_every == 0 or step == step0:  # the limit moves on the flight-state time scale
-                phi_limit = throttle_limit(z, fp, dp, ap, ts, tst, tn, tc)
-            _inputs(step, dt, z, pre, decay, bases, v_prof, a_prof, h_prof, tau_pre, phi_limit, flex, y, r)
+                h, v, alpha = z[S.H], z[S.V], z[S.ALPHA]
+                # the actuator's stop, held over the steps until the next evaluation (also across an AWAIT)
+                apw[8] = throttle_limit(h, v, alpha, z[S.ETA_F], fp, dp, ap, ts, tst, tn, tc)
+                phi_est = throttle_limit(h, v, alpha, 0.0, fp, dpd, ap, dts, dtst, dtn, dtc)
+            _inputs(step, dt, z, pre, decay, bases, v_prof, a_prof, h_prof, tau_pre, phi_est, flex, y, r)
             if step % period == 0:
                 if kind == EXTERNAL:
                     return rows, AWAIT, step
@@ -290,7 +302,6 @@ def run_steps(
                 if st != OK:
                     return rows, st, step
         ready = False
-        apw[8] = y[Y.PHI_MAX]  # the throttle's position limit of this step (held over it)
         if step % save_every == 0:
             u[0] = z[N_STATES]
             u[1] = z[N_STATES + 2]
@@ -306,8 +317,8 @@ def run_steps(
             row[10] = k1[N_STATES]
             row[12] = k1[N_STATES + 2]
             row[13], row[14], row[15] = r[R.V], r[R.ALPHA], r[R.H]
-            row[16], row[17], row[18] = cmd[0], cmd[1], y[Y.PHI_MAX]
-            row[19], row[20], row[21], row[22] = lift, drag, thrust, mom
+            row[16], row[17], row[18], row[19] = cmd[0], cmd[1], apw[8], y[Y.PHI_MAX]
+            row[20], row[21], row[22], row[23] = lift, drag, thrust, mom
             for i in range(n_diag):
                 row[N_BASE + i] = diag[i]
             rows += 1

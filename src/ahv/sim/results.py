@@ -30,7 +30,8 @@ name               unit        meaning
 ``h_cmd``          m           altitude command (trim + profile; a hold when the scenario gives none)
 ``delta_e_cmd``    rad         elevator command of the controller
 ``phi_cmd``        \\-          fuel-ratio command of the controller
-``phi_limit``      \\-          the throttle's upper position limit at the sample
+``phi_limit``      \\-          the throttle's upper position limit at the sample (the actuator's true stop)
+``phi_limit_est``  \\-          the limit the controller measured (``phi_max``: design model, eta_f = 0)
 ``lift``           N/m         lift per unit span
 ``drag``           N/m         drag per unit span
 ``thrust``         N/m         thrust per unit span
