@@ -488,6 +488,33 @@ def test_trim_and_modes_cli_with_the_matched_calibration():
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "no-such" in r.stderr
 
 
+FORCES = ("forces", "--mach", "8", "--altitude-m", "26000", "--alpha-deg", "3", "--delta-e-deg", "10",
+          "--phi", "0.3")  # fmt: skip
+
+
+def test_forces_cli_labels_a_calibrated_plant(tmp_path):
+    plain = run_cli(*FORCES, "--json")
+    assert plain.returncode == 0 and plain.stderr == "", plain.stderr
+    assert "calibration" not in json.loads(plain.stdout)  # absent without one, as ahv trim
+    r = run_cli(*FORCES, "--calibration", "chen2020-matched", "--json")
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    assert data["calibration"] == "chen2020-matched"
+    assert data["lift_N_per_m"] != json.loads(plain.stdout)["lift_N_per_m"]
+    assert "ahv: warning: calibration: aero_load" in r.stderr and "Cauchy-Schwarz" in r.stderr
+    human = run_cli(*FORCES, "--calibration", "chen2020-matched")
+    title = human.stdout.splitlines()[0]
+    assert "calibration chen2020-matched" in title and "not the first-principles model" in title
+    assert "calibration" not in run_cli(*FORCES).stdout
+    vehicle = tmp_path / "v.toml"
+    Vehicle().with_calibration(Calibration(aero_load=0.95)).to_toml(vehicle)  # plausible: no warning
+    r = run_cli(*FORCES, "--vehicle", str(vehicle), "--json")
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    assert json.loads(r.stdout)["calibration"] == "of the vehicle file"
+    r = run_cli(*FORCES, "--vehicle", str(vehicle), "--calibration", "none", "--json")
+    assert "calibration" not in json.loads(r.stdout)  # --calibration none replaces the file's
+
+
 def test_targetset_defaults():
     spec = load_targets("chen2020")
     assert (

@@ -84,6 +84,7 @@ __all__ = [
     "UPPER_SURFACE_READINGS",
     "Calibration",
     "check_table_calibration",
+    "describe_calibration",
     "list_calibrations",
     "load_calibration",
 ]
@@ -300,6 +301,53 @@ def load_calibration(name_or_path: str | os.PathLike[str] | None) -> Calibration
     if "calibration" not in data:
         raise ConfigError(f"calibration {source}: the file has no [calibration] table")
     return Calibration.from_dict(data["calibration"], f"calibration {source}")
+
+
+def describe_calibration(
+    reference: str | os.PathLike[str] | None = None,
+    calibration: Calibration | None = None,
+    unnamed: str = "unnamed",
+) -> tuple[str, dict[str, Any] | None]:
+    """The calibration an output records: its name and its factors that differ from the default.
+
+    Parameters
+    ----------
+    reference : str, path-like or None
+        What selected the calibration (a ``--calibration`` value, a scenario's ``calibration``), recorded as
+        given; ``None`` or a name of :data:`NONE_NAMES`: none.
+    calibration : Calibration, optional
+        The calibration the output was made with (default: read from ``reference``).
+    unnamed : str
+        The name recorded for a non-default ``calibration`` without a ``reference`` (e.g. one from a vehicle
+        file).
+
+    Returns
+    -------
+    name : str
+        ``"none"`` for the first-principles model (every factor at its default), else ``reference`` or
+        ``unnamed``.
+    factors : dict or None
+        :meth:`Calibration.changed` (empty for none); None when ``reference`` can no longer be read (a
+        calibration file moved since the run), so an export never fails on it.
+
+    Examples
+    --------
+    >>> describe_calibration(None)
+    ('none', {})
+    >>> name, factors = describe_calibration("chen2020-matched")
+    >>> name, sorted(factors)[:2]
+    ('chen2020-matched', ['aero_load', 'elevator_effectiveness'])
+    """
+    named = reference is not None and not (isinstance(reference, str) and reference in NONE_NAMES)
+    name = os.fspath(reference) if reference is not None and named else unnamed
+    if calibration is None:
+        try:
+            calibration = load_calibration(reference)
+        except ConfigError:
+            return name, None
+    if calibration.is_default:
+        return "none", {}
+    return name, calibration.changed()
 
 
 def calibration_path(name: str) -> Path:

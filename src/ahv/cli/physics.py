@@ -15,6 +15,7 @@ from ahv.cli.common import (
     command,
     emit,
     force_model,
+    warn_calibration,
 )
 from ahv.errors import InputError
 
@@ -76,14 +77,17 @@ def forces(
 
     if source not in ("direct", "table"):
         raise InputError(f"--source={source!r} must be 'direct' or 'table'")
+    from ahv.calibration import describe_calibration
+
     velocity = mach * us1976(altitude_m).speed_of_sound
     state = (altitude_m, velocity, alpha_deg * DEG, eta_f, eta_a, delta_e_deg * DEG, phi)
+    model = force_model(vehicle_file, viscous, calibration)
+    warn_calibration(model.vehicle)  # on stderr, one line each, as ahv trim
     if source == "direct":
-        result = force_model(vehicle_file, viscous, calibration).evaluate(*state, diagnostics=True)
+        result = model.evaluate(*state, diagnostics=True)
     else:
         from ahv.table import cached_table, load_table
 
-        model = force_model(vehicle_file, viscous, calibration)
         if table_file:
             from ahv.calibration import check_table_calibration
 
@@ -94,7 +98,12 @@ def forces(
         result = table.lookup(*state)
     data = {"source": source, "mach": mach, "altitude_m": altitude_m, "alpha_deg": alpha_deg,
             "delta_e_deg": delta_e_deg, "phi": phi, "eta_f": eta_f, "eta_a": eta_a}  # fmt: skip
-    emit(data | result.to_json_dict(), json_out, title="AHV forces (per unit span)")
+    title = "AHV forces (per unit span)"
+    if not model.vehicle.calibration.is_default:  # as ahv trim: the key only for a calibrated plant
+        name, _ = describe_calibration(calibration, model.vehicle.calibration, unnamed="of the vehicle file")
+        data["calibration"] = name
+        title += f", calibration {name}: not the first-principles model"
+    emit(data | result.to_json_dict(), json_out, title=title)
 
 
 def register(app: typer.Typer) -> None:
