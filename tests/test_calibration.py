@@ -515,6 +515,38 @@ def test_forces_cli_labels_a_calibrated_plant(tmp_path):
     assert "calibration" not in json.loads(r.stdout)  # --calibration none replaces the file's
 
 
+def test_simulate_exports_record_the_calibration(tmp_path):
+    import scipy.io
+    import xarray as xr
+
+    from ahv.sim.scenario import Scenario, load_scenario
+    from ahv.sim.simulate import simulate
+
+    short = load_scenario("fig3").model_copy(update={"duration_s": 0.2, "force_source": "direct"})
+    scenario = tmp_path / "short.toml"
+    scenario.write_text(short.to_toml())
+    factors = load_calibration("chen2020-matched").changed()
+    for extra, name, want in ((("--calibration", "chen2020-matched"), "chen2020-matched", factors),
+                              ((), "none", {})):  # fmt: skip
+        out = tmp_path / name
+        r = run_cli("simulate", str(scenario), "--out", str(out), "--format", "csv", "--format", "netcdf",
+                    "--format", "mat", "--no-plot", "--json", *extra)  # fmt: skip
+        assert r.returncode == 0, r.stderr
+        with xr.open_dataset(out / "fig3.nc", engine="h5netcdf") as ds:
+            assert ds.attrs["calibration"] == name
+            assert json.loads(ds.attrs["calibration_factors_json"]) == want
+            assert json.loads(ds.attrs["info_json"])["calibration"] == name
+        lines = (out / "fig3.csv").read_text().splitlines()
+        assert f"# calibration: {name}" in lines
+        assert f"# calibration_factors: {json.dumps(want, sort_keys=True)}" in lines
+        m = scipy.io.loadmat(out / "fig3.mat")
+        assert str(m["calibration"][0]) == name
+        assert json.loads(str(m["calibration_factors_json"][0])) == want
+    # a calibrated force model passed to simulate, the scenario naming none: still recorded
+    result = simulate(Scenario.model_validate(short.model_dump()), force_model=calibrated(aero_load=0.95))
+    assert result.calibration() == ("of the force model", {"aero_load": 0.95})
+
+
 def test_targetset_defaults():
     spec = load_targets("chen2020")
     assert (

@@ -216,6 +216,45 @@ def test_single_sample_and_scenario_free_results_are_savable(tmp_path):
     assert back.scenario is None and paths["csv"].name == "result.csv"
 
 
+def _with_calibration(r: SimResult, calibration: str | None) -> SimResult:
+    return r.replace(scenario=r.scenario.model_copy(update={"calibration": calibration}))
+
+
+@pytest.mark.parametrize(
+    ("calibration", "name"), [("chen2020-matched", "chen2020-matched"), (None, "none"), ("none", "none")]
+)
+def test_every_export_records_the_calibration(tmp_path, calibration, name):
+    import xarray as xr
+
+    from ahv.calibration import load_calibration
+
+    r = _with_calibration(synthetic(n=11, duration_s=0.1), calibration)
+    factors = load_calibration(calibration).changed()  # {} for none
+    assert r.calibration() == (name, factors)
+    paths = r.save(tmp_path, ("csv", "netcdf", "mat"))
+    with xr.open_dataset(paths["netcdf"], engine="h5netcdf") as ds:
+        assert ds.attrs["calibration"] == name
+        assert json.loads(ds.attrs["calibration_factors_json"]) == factors
+    comments = [ln for ln in paths["csv"].read_text().splitlines() if ln.startswith("#")]
+    assert f"# calibration: {name}" in comments
+    line = next(ln for ln in comments if ln.startswith("# calibration_factors: "))
+    assert json.loads(line.removeprefix("# calibration_factors: ")) == factors
+    m = scipy.io.loadmat(paths["mat"])
+    assert str(m["calibration"][0]) == name
+    assert json.loads(str(m["calibration_factors_json"][0])) == factors
+    assert SimResult.from_netcdf(paths["netcdf"]).calibration() == (name, factors)
+
+
+def test_the_calibration_simulate_recorded_wins_and_a_result_without_a_scenario_is_unknown(tmp_path):
+    info = {"calibration": "of the force model", "calibration_factors": {"aero_load": 0.9}}
+    r = synthetic(n=11, duration_s=0.1, info=info)  # a calibrated force_model, no scenario calibration
+    assert r.to_xarray().attrs["calibration"] == "of the force model"
+    bare = SimResult(np.zeros(1), {"V": [2400.0]})
+    assert bare.calibration() == ("unknown", None)
+    assert bare.to_xarray().attrs["calibration_factors_json"] == "null"
+    assert "# calibration: unknown" in bare.to_csv(tmp_path / "bare.csv").read_text().splitlines()
+
+
 # --- figures ------------------------------------------------------------------------------------------
 def _is_png(path):
     return path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 20_000

@@ -251,7 +251,24 @@ class SimResult:
         )
 
     # --- exports --------------------------------------------------------------------------------------------
+    def calibration(self) -> tuple[str, dict[str, Any] | None]:
+        """The calibration of the plant: its name (``"none"`` for the first-principles model, ``"unknown"``
+        for a result without a scenario or a record of it) and its changed factors (None when unknown).
+
+        :func:`ahv.sim.simulate.simulate` records both in :attr:`info` (``calibration``,
+        ``calibration_factors``); otherwise the scenario's ``calibration`` is read
+        (:func:`ahv.calibration.describe_calibration`).
+        """
+        if "calibration" in self.info:
+            return str(self.info["calibration"]), self.info.get("calibration_factors")
+        if self.scenario is None:
+            return "unknown", None
+        from ahv.calibration import describe_calibration
+
+        return describe_calibration(self.scenario.calibration)
+
     def _attrs(self) -> dict[str, str]:
+        name, factors = self.calibration()
         return {
             "title": f"ahv closed-loop simulation {self.name}",
             "status": self.status,
@@ -261,6 +278,8 @@ class SimResult:
             "info_json": json.dumps(to_jsonable(self.info), sort_keys=True),
             "ahv_version": str(self.info.get("ahv_version", __version__)),
             "git_revision": str(self.info.get("git_revision", "unknown")),
+            "calibration": name,
+            "calibration_factors_json": json.dumps(to_jsonable(factors), sort_keys=True),
             "conventions": "SI units and radians; variable attribute 'units'",
         }
 
@@ -272,7 +291,10 @@ class SimResult:
         xarray.Dataset
             Coordinate ``t`` [s]; one data variable per channel with a ``units`` attribute; dataset
             attributes ``status``, ``message``, ``scenario_name``, ``scenario_toml`` (the full scenario),
-            ``info_json`` (:attr:`info` as JSON), ``ahv_version`` and ``git_revision``.
+            ``info_json`` (:attr:`info` as JSON), ``ahv_version``, ``git_revision``, ``calibration`` (the
+            plant's calibration: a name, ``"none"`` for the first-principles model, ``"unknown"``; see
+            :meth:`calibration`) and ``calibration_factors_json`` (its changed factors, ``{}`` for none,
+            ``null`` when unknown).
         """
         import xarray as xr
 
@@ -295,7 +317,8 @@ class SimResult:
         return atomic_write(Path(path), lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf"))
 
     def to_csv(self, path: str | os.PathLike[str]) -> Path:
-        """Write a CSV file: ``#`` comment lines (status, message, provenance, scenario as JSON), then a
+        """Write a CSV file: ``#`` comment lines (status, message, ``calibration: NAME`` and
+        ``calibration_factors: {...}`` as in :meth:`to_xarray`, provenance, scenario as JSON), then a
         header ``t [s],V [m/s],alpha [rad],...`` and one row per sample (full float precision).
 
         Read it back with e.g. ``numpy.genfromtxt(path, delimiter=",", names=True, comments="#")`` or
@@ -311,6 +334,9 @@ class SimResult:
         buf.write(f"# status: {self.status}\n")
         if self.message:
             buf.write(f"# message: {self.message}\n")
+        attrs = self._attrs()
+        buf.write(f"# calibration: {attrs['calibration']}\n")
+        buf.write(f"# calibration_factors: {attrs['calibration_factors_json']}\n")
         buf.write(f"# info: {json.dumps(to_jsonable(self.info), sort_keys=True)}\n")
         if self.scenario is not None:
             buf.write(f"# scenario: {json.dumps(self.scenario.to_dict())}\n")
@@ -331,7 +357,8 @@ class SimResult:
         """Write a MATLAB/Octave ``.mat`` file (:func:`scipy.io.savemat`, format 5).
 
         Variables: ``t`` and one column vector per channel (SI); ``names`` and ``units`` (cell arrays of the
-        channel names and units); ``status``, ``message``, ``scenario_toml`` and ``info_json`` (strings).
+        channel names and units); ``status``, ``message``, ``scenario_toml``, ``info_json``,
+        ``calibration`` and ``calibration_factors_json`` (strings, as in :meth:`to_xarray`).
 
         Returns
         -------
@@ -351,6 +378,8 @@ class SimResult:
             "message": attrs["message"],
             "scenario_toml": attrs["scenario_toml"],
             "info_json": attrs["info_json"],
+            "calibration": attrs["calibration"],
+            "calibration_factors_json": attrs["calibration_factors_json"],
         }
 
         def write(tmp: str) -> None:

@@ -218,6 +218,7 @@ def simulate(scenario, *, force_model=None, table=None, controller=None, progres
         Show a progress bar for building the force table, if one is needed, and a notice on stderr while
         numba compiles the kernels (the first run after an install).
     """
+    from ahv.calibration import describe_calibration
     from ahv.forces.model import ForceModel
     from ahv.sim.results import SimResult
 
@@ -322,6 +323,11 @@ def simulate(scenario, *, force_model=None, table=None, controller=None, progres
         "force_source": scenario.force_source,
         "controller": getattr(ctrl, "name", type(ctrl).__name__),
     }
+    # what the plant ran with (a calibrated force_model without a scenario calibration included)
+    cal_name, cal_factors = describe_calibration(
+        scenario.calibration, fm.vehicle.calibration, "of the force model"
+    )
+    info |= {"calibration": cal_name, "calibration_factors": cal_factors}
     if info_exit:
         info["envelope_exit"] = info_exit | {"message": message}
     units = dict(zip(names, BASE_CHANNEL_UNITS + ctrl_units, strict=True))
