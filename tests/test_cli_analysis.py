@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import scipy.io
 
 
@@ -32,6 +33,28 @@ def test_linearize_writes_a_mat_file_with_names(tmp_path):
     assert mat["A"].shape == (5, 5) and mat["B"].shape == (5, 2)
     names = [str(n[0]) if hasattr(n, "__len__") else str(n) for n in mat["state_names"].ravel()]
     assert names == ["V", "alpha", "q", "h", "theta"]
+
+
+def test_linearize_records_the_calibration_in_mat_and_npz(tmp_path):
+    from ahv.analysis.linearize import LinearModel
+    from ahv.calibration import load_calibration
+
+    factors = load_calibration("chen2020-matched").changed()
+    for extra, name, want in ((("--calibration", "chen2020-matched"), "chen2020-matched", factors),
+                              ((), "none", {})):  # fmt: skip
+        mat, npz = tmp_path / f"{name}.mat", tmp_path / f"{name}.npz"
+        for out in (mat, npz):
+            r = run("linearize", "--mach", "8", "--altitude-m", "26000", "--out", str(out), *extra)
+            assert r.returncode == 0, r.stderr
+            assert (f"calibration {name}" in r.stdout) == (name != "none")
+            back = LinearModel.load(out)
+            assert (back.calibration, back.calibration_factors) == (name, want)
+        raw = scipy.io.loadmat(mat)
+        assert str(raw["calibration"][0]) == name
+        assert json.loads(str(raw["calibration_factors_json"][0])) == want
+        with np.load(npz, allow_pickle=False) as f:
+            assert str(f["calibration"]) == name
+            assert json.loads(str(f["calibration_factors_json"])) == want
 
 
 def test_bad_model_exits_non_zero_with_one_line():

@@ -20,9 +20,12 @@ from ahv.analysis.linearize import (
     linearize,
 )
 from ahv.analysis.trim import trim
+from ahv.calibration import Calibration
 from ahv.dynamics import DynamicModel
 from ahv.dynamics.eom import DP, INPUT_NAMES, STATE_NAMES, STATE_UNITS
 from ahv.errors import ConfigError
+from ahv.forces.model import ForceModel
+from ahv.vehicle import Vehicle
 
 MACH, ALT = 8.0, 26_000.0
 KINDS = ("rigid", "weak", "strong")
@@ -192,6 +195,7 @@ def _assert_same(a: LinearModel, b: LinearModel):
     )  # fmt: skip
     assert a.op.residual == b.op.residual
     assert a.info["rel_step"] == b.info["rel_step"]
+    assert (a.calibration, a.calibration_factors) == (b.calibration, b.calibration_factors)
 
 
 @pytest.mark.parametrize("kind", ["rigid", "strong"])
@@ -218,6 +222,23 @@ def test_npz_round_trip(systems, tmp_path):
     with np.load(path, allow_pickle=False) as f:  # plain arrays, no pickles
         assert tuple(f["state_names"]) == lin.state_names
     _assert_same(lin, LinearModel.load(path))
+
+
+def test_calibration_is_recorded_and_an_older_file_loads_as_unknown(systems, tmp_path):
+    _, _, lin = systems["rigid"]
+    assert (lin.calibration, lin.calibration_factors) == ("none", {})
+    cal = DynamicModel("rigid", ForceModel(Vehicle().with_calibration(Calibration(aero_load=0.95))))
+    op = trim(cal, MACH, ALT)
+    named = linearize(cal, op, calibration_name="mine.toml")
+    assert (named.calibration, named.calibration_factors) == ("mine.toml", {"aero_load": 0.95})
+    assert linearize(cal, op).calibration == "unnamed"
+    _assert_same(named, LinearModel.load(named.save(tmp_path / "named.npz")))
+    path = lin.save(tmp_path / "old.npz")
+    with np.load(path, allow_pickle=False) as f:
+        old = {k: f[k] for k in f.files if not k.startswith("calibration")}
+    np.savez(path, **old)  # as written before the calibration was recorded
+    back = LinearModel.load(path)
+    assert (back.calibration, back.calibration_factors) == ("unknown", None)
 
 
 def test_bad_suffix(systems, tmp_path):

@@ -14,6 +14,7 @@ states that carry dynamics in the chosen model are kept (:attr:`ahv.dynamics.Dyn
 
 from __future__ import annotations
 
+import json
 import math
 import warnings
 from dataclasses import dataclass, field
@@ -22,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ahv.analysis.operating_point import OperatingPoint
+from ahv.calibration import describe_calibration
 from ahv.dynamics.eom import INPUT_NAMES, INPUT_UNITS, N_STATES, STATE_NAMES, STATE_UNITS
 from ahv.errors import ConfigError
 from ahv.fileio import atomic_write
@@ -124,6 +126,11 @@ class LinearModel:
     info : dict
         Method details: ``rel_step``, ``richardson``, ``state_steps``, ``input_steps`` and ``f0`` (the state
         derivative at the operating point).
+    calibration : str
+        The plant's calibration (:mod:`ahv.calibration`): its name or file, ``"none"`` for the
+        first-principles model, ``"unknown"`` when not recorded (a file written before it was).
+    calibration_factors : dict or None
+        Its factors that differ from the default (``{}`` for none; None when unknown).
     """
 
     A: np.ndarray
@@ -138,6 +145,8 @@ class LinearModel:
     op: OperatingPoint
     model: str
     info: dict = field(default_factory=dict, compare=False)
+    calibration: str = "unknown"
+    calibration_factors: dict | None = None
 
     def __post_init__(self) -> None:
         for name in ("A", "B", "C", "D"):
@@ -229,6 +238,8 @@ class LinearModel:
             "op_converged": bool(self.op.converged),
             "rel_step": float(self.info.get("rel_step", math.nan)),
             "richardson": bool(self.info.get("richardson", False)),
+            "calibration": self.calibration,
+            "calibration_factors_json": json.dumps(self.calibration_factors, sort_keys=True),
         }
 
     def save(self, path) -> Path:
@@ -250,8 +261,10 @@ class LinearModel:
         ``input_units``, ``output_names`` (cell arrays of char in ``.mat``, string arrays in ``.npz``);
         ``model`` (the dynamics linearised); the operating point ``op_x`` (all 9 states, names in
         ``op_x_names``), ``op_u``, ``mach``, ``altitude_m``, ``op_model``, ``op_residual``, ``op_converged``;
-        the method ``rel_step``, ``richardson``. In MATLAB, ``ss(A, B, C, D, 'StateName', state_names,
-        'InputName', input_names, 'OutputName', output_names)`` rebuilds the system.
+        the method ``rel_step``, ``richardson``; the plant's ``calibration`` (a string, ``"none"`` for the
+        first-principles model) and ``calibration_factors_json`` (its changed factors as JSON). In MATLAB,
+        ``ss(A, B, C, D, 'StateName', state_names, 'InputName', input_names, 'OutputName', output_names)``
+        rebuilds the system.
 
         Raises
         ------
@@ -300,6 +313,9 @@ class LinearModel:
     @classmethod
     def load(cls, path) -> LinearModel:
         """Read a model written by :meth:`save` (``.mat`` or ``.npz``).
+
+        A file without ``calibration`` (written before it was recorded) loads with ``calibration``
+        ``"unknown"``.
 
         Raises
         ------
@@ -372,12 +388,23 @@ class LinearModel:
                     "richardson": bool(scalar("richardson")),
                     "loaded_from": str(path),
                 },
+                calibration=str(scalar("calibration")) if "calibration" in raw else "unknown",
+                calibration_factors=json.loads(str(scalar("calibration_factors_json")))
+                if "calibration_factors_json" in raw
+                else None,
             )
         except KeyError as exc:
             raise ConfigError(f"LinearModel.load: {str(path)!r} has no variable {exc.args[0]!r}") from None
 
 
-def linearize(dyn, op: OperatingPoint, *, rel_step: float = 1e-6, richardson: bool = False) -> LinearModel:
+def linearize(
+    dyn,
+    op: OperatingPoint,
+    *,
+    rel_step: float = 1e-6,
+    richardson: bool = False,
+    calibration_name: str | None = None,
+) -> LinearModel:
     """Linearise ``dyn`` about ``op`` by central differences with per-variable relative steps.
 
     Parameters
@@ -393,6 +420,11 @@ def linearize(dyn, op: OperatingPoint, *, rel_step: float = 1e-6, richardson: bo
     richardson : bool, optional
         If True, return the Richardson extrapolation (4 D(h/2) - D(h)) / 3 of the central differences D
         (truncation error O(h^4) instead of O(h^2); three times the evaluations).
+    calibration_name : str, optional
+        The name (or file) of the calibration of ``dyn``'s force model, recorded in
+        :attr:`LinearModel.calibration` (e.g. the ``--calibration`` value); without it a calibrated model is
+        recorded as ``"unnamed"`` and the first-principles one as ``"none"``
+        (:func:`ahv.calibration.describe_calibration`).
 
     Returns
     -------
@@ -483,6 +515,11 @@ def linearize(dyn, op: OperatingPoint, *, rel_step: float = 1e-6, richardson: bo
             stacklevel=2,
         )
     n = len(state_names)
+    fm = getattr(dyn, "force_model", None)  # absent on a bare rhs (the doctest's Toy)
+    if fm is not None:
+        cal_name, cal_factors = describe_calibration(calibration_name, fm.vehicle.calibration)
+    else:
+        cal_name, cal_factors = (calibration_name or "unknown"), None
     return LinearModel(
         A=a,
         B=b,
@@ -502,4 +539,6 @@ def linearize(dyn, op: OperatingPoint, *, rel_step: float = 1e-6, richardson: bo
             "input_steps": dict(zip(INPUT_NAMES, map(float, hu), strict=True)),
             "f0": dict(zip(state_names, map(float, f0), strict=True)),
         },
+        calibration=cal_name,
+        calibration_factors=cal_factors,
     )

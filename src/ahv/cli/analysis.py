@@ -82,7 +82,7 @@ def _trimmed_linear_model(
     if model not in ("rigid", "weak", "strong"):
         raise InputError(f"--model={model!r} must be 'rigid', 'weak' or 'strong'")
     dyn = _dynamic_model(model, source, None, True, calibration)
-    return linearize(dyn, trim_level(dyn, mach, altitude_m))
+    return linearize(dyn, trim_level(dyn, mach, altitude_m), calibration_name=calibration)
 
 
 def modes(
@@ -120,11 +120,12 @@ def linearize(
     source: Annotated[str, typer.Option(help="Force source: direct or table.")] = "direct",
     calibration: CalibrationOption = None,
 ) -> None:
-    """Trim, linearise and write A, B, C, D with state and input names to OUT."""
+    """Trim, linearise and write A, B, C, D with state and input names (and the calibration) to OUT."""
     lin = _trimmed_linear_model(mach, altitude_m, model, source, calibration)
     path = lin.save(out)
+    cal = f", calibration {lin.calibration}" if lin.calibration != "none" else ""
     typer.echo(
-        f"wrote {path}: {lin.n_states} states ({', '.join(lin.state_names)}), inputs {lin.input_names}"
+        f"wrote {path}: {lin.n_states} states ({', '.join(lin.state_names)}), inputs {lin.input_names}{cal}"
     )
 
 
