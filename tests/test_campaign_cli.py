@@ -204,6 +204,54 @@ def test_relative_scenario_file(tmp_path):
         assert ds.attrs["seed"] == 9 and ds.sizes["run"] == 3
 
 
+def test_campaign_outputs_name_the_calibration(tmp_path):
+    from ahv.calibration import load_calibration
+
+    spec = tmp_path / "c.toml"
+    spec.write_text(textwrap.dedent("""
+        name = "cal"
+        scenario = "fig3"
+        runs = 2
+        [overrides]
+        duration_s = 0.2
+        force_source = "direct"
+        [[dispersion]]
+        param = "perturbation.thrust"
+        type = "uniform"
+        low = 0.95
+        high = 1.05
+        """))  # fmt: skip
+    factors = load_calibration("chen2020-matched").changed()
+    for extra, name, want in ((("--calibration", "chen2020-matched"), "chen2020-matched", factors),
+                              ((), "none", {})):  # fmt: skip
+        out = tmp_path / name
+        r = ahv(str(spec), "--out", str(out), "--serial", "--no-plots", "--json", *extra)
+        assert r.returncode == 0, r.stderr
+        assert json.loads(r.stdout).get("calibration") == (name if want else None)  # as ahv trim
+        with open_results(out) as ds:
+            assert ds.attrs["calibration"] == name
+            assert json.loads(ds.attrs["calibration_factors_json"]) == want
+        prov = json.loads((out / "summary.json").read_text())["provenance"]
+        assert prov["calibration"] == name and prov["calibration_factors"] == pytest.approx(want)
+        page = (out / "summary.html").read_text()
+        if want:
+            assert "calibrated plant: chen2020-matched &mdash; not the first-principles model" in page
+            assert "aero_load = 0.7847" in page
+        else:
+            assert "plant: first principles (calibration: none)" in page and "calibrated plant" not in page
+
+
+def test_a_summary_of_an_older_results_file_takes_the_calibration_from_its_base_scenario():
+    from ahv.campaign.summary import _calibration
+
+    assert _calibration({"base_scenario_toml": 'calibration = "chen2020-matched"\n'}) == {
+        "calibration": "chen2020-matched", "calibration_factors": None,
+    }  # fmt: skip
+    assert _calibration({"base_scenario_toml": 'name = "fig3"\n'}) == {
+        "calibration": "none", "calibration_factors": {},
+    }  # fmt: skip
+
+
 def test_builtin_fig4_corners_reports_an_honest_verdict(tmp_path):
     """The 8 Eq. (59) corners on the full fig4 scenario (100 s, force table): exit code 3 means "criteria not
     met", and the adverse corners T x 0.8, D x 1.2 fail (fig4.toml: too little thrust margin to settle the

@@ -271,6 +271,7 @@ def write_results(
     """
     import h5netcdf
 
+    from ahv.calibration import describe_calibration
     from ahv.sim.metrics import METRIC_UNITS
     from ahv.sim.results import CHANNEL_UNITS
     from ahv.sim.results import provenance as sim_provenance
@@ -291,6 +292,8 @@ def write_results(
     os.close(tim_fd)
     n_passed = 0
     status_counts: dict[str, int] = {}
+    # every run's plant (the dispersions are numbers; the calibration is the base scenario's)
+    cal_name, cal_factors = describe_calibration(plan.base.calibration)
 
     def write_nc(tmp: str) -> None:
         nonlocal n_passed
@@ -381,6 +384,8 @@ def write_results(
                 "campaign_description": camp.description,
                 "campaign_toml": camp.to_toml(),
                 "base_scenario_toml": plan.base.to_toml(),
+                "calibration": cal_name,
+                "calibration_factors_json": json.dumps(cal_factors, sort_keys=True),
                 "campaign_identity_json": json.dumps(plan.identity(), sort_keys=True),
                 "seed": int(plan.seed),
                 "runs": int(n),

@@ -5,14 +5,17 @@ from the results file -- and writes into the same directory:
 
 * ``summary.json`` -- verdict, pass rate, status counts, per-metric statistics (count of finite values,
   mean, standard deviation, min, 5 / 50 / 95 % quantiles, max, number of NaN, failures of the metric's
-  criterion, worst run), the worst runs, criteria, provenance;
+  criterion, worst run), the worst runs, criteria, provenance (with the plant's ``calibration``: its name,
+  ``"none"`` for the first-principles model, and ``calibration_factors``, the factors that differ from the
+  default);
 * ``plots/envelopes.png`` -- V and alpha over time for all runs: min-max band, mean +- one standard
   deviation, the command, and the worst failed runs;
 * ``plots/histograms.png`` -- a histogram of every metric with finite values, criterion limits marked;
 * ``plots/scatter.png`` -- each criterion metric (or a default set) against the dispersed fields (the 8
   with the largest Spearman rank correlation with those metrics when there are more), passed and failed
   runs coloured, criterion limits dotted; NaN metrics drawn as crosses on the top edge;
-* ``summary.html`` -- a self-contained page with the tables and the three figures.
+* ``summary.html`` -- a self-contained page with the tables and the three figures, the plant's
+  calibration on a line of its own under the title.
 
 The trajectory envelopes are accumulated one run at a time (Welford mean / variance, running min / max), so
 the memory used does not grow with the number of runs; only the per-run metrics table (runs x 29 floats)
@@ -277,10 +280,51 @@ def summarize(out: str | os.PathLike[str], plots: bool = True) -> dict[str, Any]
         },  # fmt: skip
         "files": files | {"summary_json": "summary.json", "html": "summary.html"},
     }
+    summary["provenance"] |= _calibration(attrs)
     summary = _jsonable(summary)
     _write_text(out / "summary.json", json.dumps(summary, indent=1, allow_nan=False))
     _write_text(out / "summary.html", _html(summary, attrs))
     return summary
+
+
+def _calibration(attrs: dict) -> dict[str, Any]:
+    """``calibration`` and ``calibration_factors`` of the plant, from the attributes of ``campaign.nc``
+    (a file written before they were recorded: the base scenario's ``calibration`` field, factors None)."""
+    if "calibration" in attrs:
+        return {
+            "calibration": str(attrs["calibration"]),
+            "calibration_factors": json.loads(str(attrs.get("calibration_factors_json", "null"))),
+        }
+    import tomllib
+
+    try:
+        name = tomllib.loads(str(attrs.get("base_scenario_toml", ""))).get("calibration", "none")
+    except tomllib.TOMLDecodeError:
+        name = "unknown"
+    return {"calibration": str(name), "calibration_factors": {} if name == "none" else None}
+
+
+def _calibration_line(prov: dict) -> str:
+    """The HTML line naming the plant's calibration (or that it is the first-principles model)."""
+    name, factors = str(prov.get("calibration", "unknown")), prov.get("calibration_factors")
+    if name == "none":
+        return '<p class="calibration">plant: first principles (calibration: none)</p>'
+    if name == "unknown":
+        return '<p class="calibration">plant calibration: unknown (not recorded in campaign.nc)</p>'
+    return (
+        f'<p class="calibration calibrated">calibrated plant: {html.escape(name)} &mdash; not the '
+        f"first-principles model (factors: {_factors_text(factors)})</p>"
+    )
+
+
+def _factors_text(factors: dict[str, Any] | None) -> str:
+    """``aero_load = 0.7847, ...`` (HTML-escaped); ``unknown`` for None, ``none changed`` for ``{}``."""
+    if factors is None:
+        return "unknown"
+    if not factors:
+        return "none changed"
+    parts = [f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}" for k, v in factors.items()]
+    return html.escape(", ".join(parts))
 
 
 def _campaign(text: str) -> Any:
@@ -352,6 +396,9 @@ def _plots(out: Path, d: dict, env: dict, bounds: dict, stats: dict) -> dict[str
     files = {}
     t = d["time"]
     title = f"campaign {d['attrs'].get('campaign_name')}: {int(d['passed'].sum())}/{len(d['status'])} passed"
+    cal = _calibration(d["attrs"])["calibration"]
+    if cal != "none":  # a figure may travel without the page: name the calibrated plant on it too
+        title += f", calibration {cal}"
     if env:
         fig = _figure(8.0, 3.0 * len(env))
         _margins(fig, 8.0, 3.0 * len(env))
@@ -504,7 +551,9 @@ def _html(s: dict, attrs: dict) -> str:
     )  # fmt: skip
     status = ", ".join(f"{e(k)}: {v}" for k, v in sorted(s["status_counts"].items()))
     prov = "".join(
-        f"<tr><th>{e(k)}</th><td>{_num(v)}</td></tr>" for k, v in s["provenance"].items() if v is not None
+        f"<tr><th>{e(k)}</th><td>{_factors_text(v) if k == 'calibration_factors' else _num(v)}</td></tr>"
+        for k, v in s["provenance"].items()
+        if v is not None or k == "calibration_factors"
     )
     columns = ("metric", "unit", "n", "NaN", "mean", "std", "min", "5 %", "median", "95 %", "max",
                "criterion", "fails", "worst run")  # fmt: skip
@@ -520,10 +569,12 @@ table {{ border-collapse: collapse; font-size: 0.85em; margin: 0.5em 0 1.5em; }}
 td, th {{ border: 1px solid #ccc; padding: 2px 6px; text-align: right; }}
 td:first-child, th {{ text-align: left; }}
 .verdict {{ font-size: 1.4em; font-weight: bold; color: {color}; }}
+.calibrated {{ font-weight: bold; color: #b54708; }}
 img {{ max-width: 100%; }} figure {{ margin: 1em 0; }} figcaption {{ font-size: 0.9em; color: #555; }}
 </style></head><body>
 <h1>ahv campaign <code>{e(str(s["campaign"]))}</code></h1>
 <p>{e(str(s["description"]))}</p>
+{_calibration_line(s["provenance"])}
 <p class="verdict">{verdict}: {s["passed"]} of {s["runs"]} runs passed (pass rate {s["pass_rate"]:.3f},
 required {s["min_pass_rate"]:g})</p>
 <p>Run status: {status}</p>

@@ -158,6 +158,9 @@ def campaign(
     except ConfigError as exc:
         raise InputError(str(exc)) from None
     worst = [w for w in result.summary.get("worst_runs", []) if not w["passed"]][:5]
+    # as ahv trim: named only for a calibrated plant (summary.json and campaign.nc always name it)
+    cal = result.summary.get("provenance", {}).get("calibration", "none")
+    labelled = {"calibration": cal} if cal != "none" else {}
     if json_out:
         payload = {
             "campaign": result.name,
@@ -167,6 +170,7 @@ def campaign(
             "pass_rate": result.pass_rate,
             "min_pass_rate": result.min_pass_rate,
             "status_counts": result.status_counts,
+            **labelled,
             "executor": result.executor,
             "resumed_runs": result.resumed,
             "wall_time_s": result.wall_time_s,
@@ -183,11 +187,13 @@ def campaign(
             "pass_rate": result.pass_rate,
             "min_pass_rate": result.min_pass_rate,
             "status": ", ".join(f"{k} {v}" for k, v in sorted(result.status_counts.items())),
+            **labelled,
             "executor": result.executor,
             "wall_time_s": result.wall_time_s,
         }
         data |= {k: str(v) for k, v in result.files.items() if k in ("netcdf", "metrics_csv", "html")}
-        emit(data, False, title=f"Campaign {result.name}: {verdict}")
+        title = f"Campaign {result.name}: {verdict}" + (f", calibration {cal}" if labelled else "")
+        emit(data, False, title=title)
         if worst:
             typer.echo("worst failed runs:")
         for w in worst:
