@@ -40,6 +40,8 @@ def test_fig3_plus_meets_its_goals(fig3_plus):
 
 
 def test_velocity_reference_stays_inside_the_margin_estimate(fig3_plus):
+    """The reference's clipping: its rate inside the controller's own estimates (not the truth: see
+    test_margin_estimate_against_the_plants_true_full_throttle_acceleration)."""
     margin = PTSMCPlusConfig().acceleration_margin_m_s2
     adverse = simulate(
         changed("fig4-plus", perturbation={"thrust": 0.8, "drag": 1.2, "moment": 1.2}, duration_s=60.0)
@@ -52,6 +54,63 @@ def test_velocity_reference_stays_inside_the_margin_estimate(fig3_plus):
     # in the adverse corner the throttle can give ~0.4-0.8 m/s^2: the reference asks for that, not for more
     assert np.max(adverse["V_ref_dot"][adverse.t > 10.0]) < 1.0
     assert compute_metrics(adverse)["phi_cmd_excess_max"] <= 0.05
+
+
+OBSERVER_SETTLED_S = 5.0
+"""Both observer poles at -1/s (``observer_bandwidth_rad_s`` = 1): after 5 s its start from steady flight
+has decayed to < 5 % (t e^-t)."""
+OPTIMISTIC_ERROR_M_S2 = 0.25
+"""Bound on ``a_max_est - a_true`` once the observer has settled. Measured: 0.19 m/s^2 at T x 0.8, D x 1.2
+(the nominal design model's G_V overrates the thrust slope by 1 / 0.8 between the throttle's position and
+its limit; the observer's d_hat corrects only the acceleration at the position), 0.22 m/s^2 at M 9 / 22 km
+5 s after the start (the observer still following the aeroelastic transient; 0.19 after 10 s), 0.01-0.04
+at the nominal and T x 1.2 conditions."""
+PESSIMISTIC_ERROR_M_S2 = 0.7
+"""Bound on ``a_true - a_max_est`` once settled (measured 0.63 at T x 1.2, D x 0.8: the slope underrated by
+1 / 1.2; the reference is then slower than it could be, never beyond the margin)."""
+
+
+@pytest.mark.parametrize(
+    ("scenario", "updates"),
+    [
+        ("fig4-plus", {"perturbation": {"thrust": 0.8, "drag": 1.2, "moment": 0.8}}),  # the adverse corner
+        ("fig4-plus", {"perturbation": {"thrust": 0.8, "drag": 1.2, "moment": 1.2}}),
+        ("fig4-plus", {"perturbation": {"thrust": 1.2, "drag": 0.8, "moment": 0.8}}),
+        ("fig4-plus", {}),  # T, D, M x 1.2
+        ("fig3-plus", {"flight": {"mach": 6.0, "altitude_m": 24_000.0}}),  # the choking limit binds
+        ("fig3-plus", {"flight": {"mach": 9.0, "altitude_m": 22_000.0}}),  # the aeroelastic transient
+    ],
+)
+def test_margin_estimate_against_the_plants_true_full_throttle_acceleration(scenario, updates):
+    """``a_max_est`` against the truth: the perturbed plant's V-dot (``DynamicModel.rhs``, the Eq. (59)
+    factors, the true eta and the actuator's true stop ``phi_limit``) at full throttle from the saved
+    state, every 10 ms. Once the observer has settled the estimate is within the stated errors, and the
+    velocity reference never demands more than the true full-throttle acceleration less the margin plus
+    the optimistic error. In the first seconds the observer starts from steady flight while the perturbed
+    plant is not in it (and at M 9 / 22 km the beams swing through eta_f -6.5 .. 16): there the estimate is
+    off by up to 1.8 m/s^2 (fig4-plus corners) and 2.5 m/s^2 (M 9 / 22 km), and the demand exceeds the true
+    margin by up to 0.85 m/s^2 (asserted <= 1; the reference's lead limit keeps V_ref within 1 m/s of V)."""
+    from ahv.dynamics import DynamicModel
+    from ahv.dynamics.eom import STATE_NAMES, S
+    from ahv.forces.model import ForceModel
+    from ahv.table import cached_table
+
+    s = changed(scenario, **updates)
+    r = simulate(s)
+    assert r.status == "ok", r.message
+    p = s.perturbation
+    plant = DynamicModel(s.model, table=cached_table(ForceModel()), perturbation=(p.thrust, p.drag, p.moment))
+    c = r.channels
+    x = np.column_stack([c[n] for n in STATE_NAMES])  # every saved row (100 Hz)
+    u = np.column_stack([c["delta_e"], c["phi_limit"]])
+    a_true = np.array([plant.rhs(xi, ui)[S.V] for xi, ui in zip(x, u, strict=True)])
+    settled = r.t >= OBSERVER_SETTLED_S
+    err = c["a_max_est"] - a_true
+    assert np.max(err[settled]) <= OPTIMISTIC_ERROR_M_S2
+    assert np.max(-err[settled]) <= PESSIMISTIC_ERROR_M_S2
+    demand = c["V_ref_dot"] - (a_true - s.controller.acceleration_margin_m_s2)
+    assert np.max(demand[settled]) <= OPTIMISTIC_ERROR_M_S2
+    assert np.max(demand) <= 1.0  # the start (docstring)
 
 
 def test_fig4_plus_meets_the_campaign_criteria():
