@@ -306,6 +306,64 @@ def test_lqr_gain_is_control_lqr_of_the_augmented_rigid_model():
         assert np.linalg.eigvals(acl - bb @ k @ cc).real.max() < 0.0, kind
 
 
+def _oracle_gain(dyn, mach, altitude_m):
+    """The LQR gain designed here without ``ahv.control.lqr``: trim and linearise ``dyn``, change theta to
+    gamma = theta - alpha, augment with the V and alpha error integrals, K = R^-1 B' P with P from scipy's
+    continuous algebraic Riccati solver, and ``LQRConfig()``'s Bryson weights."""
+    import scipy.linalg
+
+    lin = linearize(dyn, trim(dyn, mach, altitude_m))
+    names = list(lin.state_names)
+    t = np.zeros((5, len(names)))  # rows: V, alpha, q, gamma, h
+    for i, s in enumerate(("V", "alpha", "q", "theta", "h")):
+        t[i, names.index(s)] = 1.0
+    t[3, names.index("alpha")] = -1.0
+    a_aug = np.zeros((7, 7))
+    a_aug[:5, :5] = t @ lin.A @ np.linalg.inv(t)
+    a_aug[5, 0] = a_aug[6, 1] = 1.0
+    b_aug = np.vstack([t @ lin.B, np.zeros((2, 2))])
+    q, r = LQRConfig().weights()
+    return np.linalg.solve(r, b_aug.T @ scipy.linalg.solve_continuous_are(a_aug, b_aug, q, r))
+
+
+@pytest.mark.parametrize("source", ["direct", "table"])
+@pytest.mark.parametrize(("mach", "altitude_m"), [(6.5, 24_000.0), (6.0, 22_000.0)])
+def test_lqr_through_simulate_off_the_design_point_uses_the_gain_of_its_trim(mach, altitude_m, source):
+    """fig3's commands from M 6.5 / 24 km and M 6 / 22 km: the gain the run used is the design at the
+    scenario's trim (oracle: :func:`_oracle_gain` on the run's rigid design model, the direct forces or the
+    default table's eta = 0 slice), not the M 8 / 26 km one, and the run tracks.
+
+    Measured (2026-12-25, both sources): the run's gain equals the oracle's bit for bit (python-control
+    0.10 without slycot solves the Riccati equation with the same scipy routine); the M 8 / 26 km gain of
+    the same source differs from it by 1.2 to 47 element-wise at most (the alpha -> Phi gain; 11 or 12 of
+    the 14 entries by more than 1 %), by 3.0 % to 7.7 % in Frobenius norm. After 100 s: V error -0.06 /
+    -0.03 m/s, alpha error +0.062 / +0.081 deg (M 6.5 / M 6; still drifting with the slow altitude mode),
+    V within 1 m/s from 24 / 21 s; the elevator command stays below 19.0 deg (never near +-30 deg)."""
+    from ahv.forces.model import ForceModel
+    from ahv.sim.scenario import Scenario
+    from ahv.table import cached_table
+
+    s = load_scenario("fig3")
+    s = Scenario.model_validate(
+        {**s.model_dump(), "flight": {"mach": mach, "altitude_m": altitude_m}, "force_source": source}
+    )
+    ctrl = LQRController(LQRConfig())
+    r = simulate(s, controller=ctrl)
+    assert r.status == "ok", r.message
+    tab = cached_table(ForceModel()).rigid_slice() if source == "table" else None
+    k = _oracle_gain(DynamicModel("rigid", table=tab), mach, altitude_m)
+    np.testing.assert_allclose(ctrl.gain, k, rtol=1e-6)  # room for another Riccati solver (slycot)
+    k_8 = _oracle_gain(DynamicModel("rigid", table=tab), 8.0, 26_000.0)
+    assert np.max(np.abs(k - k_8) / np.abs(k_8)) > 1.0  # 1e6 times the tolerance above
+    assert np.linalg.norm(k - k_8) / np.linalg.norm(k_8) > 0.02
+    assert abs(r["V"][-1] - r["V_cmd"][-1]) < 0.1
+    last = r.t >= r.t[-1] - 10.0
+    assert np.max(np.abs(r["alpha"][last] - r["alpha_cmd"][last])) / DEG < 0.1
+    assert compute_metrics(r)["V_settling_time_1ms_s"] < 30.0
+    assert np.all(r["phi"] <= r["phi_limit"] + 1e-12)
+    assert np.max(np.abs(r["delta_e_unsat"])) < 20.0 * DEG
+
+
 # --- the plant for python-control ---------------------------------------------------------------------------
 @pytest.mark.parametrize("kind", ["rigid", "strong"])
 def test_to_nlsys_linearises_like_ahv(kind):
