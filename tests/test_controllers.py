@@ -24,6 +24,8 @@ from ahv.sim.scenario import Flight, load_scenario
 from ahv.sim.simulate import simulate
 from ahv.units import DEG
 
+N_DESIGN = 5  # the LQR's design states (V, alpha, q, gamma, h)
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "pi_controller.py"
 
@@ -306,10 +308,11 @@ def test_lqr_gain_is_control_lqr_of_the_augmented_rigid_model():
         assert np.linalg.eigvals(acl - bb @ k @ cc).real.max() < 0.0, kind
 
 
-def _oracle_gain(dyn, mach, altitude_m):
+def _oracle_gain(dyn, mach, altitude_m, with_h=True):
     """The LQR gain designed here without ``ahv.control.lqr``: trim and linearise ``dyn``, change theta to
     gamma = theta - alpha, augment with the V and alpha error integrals, K = R^-1 B' P with P from scipy's
-    continuous algebraic Riccati solver, and ``LQRConfig()``'s Bryson weights."""
+    continuous algebraic Riccati solver, and ``LQRConfig()``'s Bryson weights. ``with_h=False``: the design
+    states without h (its row, column and weight dropped); K is then 2 x 6."""
     import scipy.linalg
 
     lin = linearize(dyn, trim(dyn, mach, altitude_m))
@@ -318,11 +321,14 @@ def _oracle_gain(dyn, mach, altitude_m):
     for i, s in enumerate(("V", "alpha", "q", "theta", "h")):
         t[i, names.index(s)] = 1.0
     t[3, names.index("alpha")] = -1.0
-    a_aug = np.zeros((7, 7))
-    a_aug[:5, :5] = t @ lin.A @ np.linalg.inv(t)
-    a_aug[5, 0] = a_aug[6, 1] = 1.0
-    b_aug = np.vstack([t @ lin.B, np.zeros((2, 2))])
+    keep = [0, 1, 2, 3, 4] if with_h else [0, 1, 2, 3]
+    n = len(keep)
+    a_aug = np.zeros((n + 2, n + 2))
+    a_aug[:n, :n] = (t @ lin.A @ np.linalg.inv(t))[np.ix_(keep, keep)]
+    a_aug[n, 0] = a_aug[n + 1, 1] = 1.0
+    b_aug = np.vstack([(t @ lin.B)[keep], np.zeros((2, 2))])
     q, r = LQRConfig().weights()
+    q = q[np.ix_(keep + [5, 6], keep + [5, 6])]
     return np.linalg.solve(r, b_aug.T @ scipy.linalg.solve_continuous_are(a_aug, b_aug, q, r))
 
 
@@ -362,6 +368,54 @@ def test_lqr_through_simulate_off_the_design_point_uses_the_gain_of_its_trim(mac
     assert compute_metrics(r)["V_settling_time_1ms_s"] < 30.0
     assert np.all(r["phi"] <= r["phi_limit"] + 1e-12)
     assert np.max(np.abs(r["delta_e_unsat"])) < 20.0 * DEG
+
+
+def _closed_loop_eigenvalues(a, b, c, gain):
+    """Eigenvalues of ``dx/dt = a x + b u`` with the two error integrals ``d/dt (int e_V, int e_alpha) = (c[0]
+    x, c[1] x)`` and ``u = -gain [c x, int e_V, int e_alpha]`` (``c``: the measured design states)."""
+    n_x, m = c.shape
+    acl = np.zeros((m + 2, m + 2))
+    acl[:m, :m] = a
+    acl[m, :m], acl[m + 1, :m] = c[0], c[1]
+    cc = np.zeros((n_x + 2, m + 2))
+    cc[:n_x, :m] = c
+    cc[n_x:, m:] = np.eye(2)
+    return np.linalg.eigvals(acl - np.vstack([b, np.zeros((2, 2))]) @ gain @ cc)
+
+
+@pytest.mark.parametrize(
+    ("mach", "altitude_m", "roots"),
+    [
+        # the unstable root [1/s] on the rigid, weak and strong models, measured with this test 2026-12-25
+        (8.0, 26_000.0, (0.03478, 0.03452, 0.03353)),
+        (6.5, 24_000.0, (0.03544, 0.03502, 0.03395)),
+        (6.0, 22_000.0, (0.03572, 0.03531, 0.03400)),
+    ],
+)
+def test_lqr_without_h_in_the_design_leaves_one_real_unstable_root(mach, altitude_m, roots):
+    """The reason h is in the design (module docstring): the same design without h, closed on the full
+    linearised models (h included; the flexible states of the weak and strong models get no feedback),
+    has one real root in the right half plane, of the value measured here (rel 1 %); it comes from the
+    altitude's effect on the forces (the h column of A, the density gradient): without that column it is
+    gone. The design with h (the shipped one) is stable on all three."""
+    k_no_h = _oracle_gain(DynamicModel("rigid"), mach, altitude_m, with_h=False)
+    k = _oracle_gain(DynamicModel("rigid"), mach, altitude_m)
+    for kind, root in zip(("rigid", "weak", "strong"), roots, strict=True):
+        dyn = DynamicModel(kind)
+        lin = linearize(dyn, trim(dyn, mach, altitude_m))
+        names = list(lin.state_names)
+        c = np.zeros((N_DESIGN, lin.A.shape[0]))  # the measured design states V, alpha, q, gamma, h
+        for i, s in enumerate(("V", "alpha", "q", "theta", "h")):
+            c[i, names.index(s)] = 1.0
+        c[3, names.index("alpha")] = -1.0
+        ev = _closed_loop_eigenvalues(lin.A, lin.B, c[:4], k_no_h)
+        unstable = ev[ev.real > 0.0]
+        assert unstable.size == 1 and unstable[0].imag == 0.0, (kind, unstable)
+        assert unstable[0].real == pytest.approx(root, rel=0.01), kind
+        a_no_h = lin.A.copy()
+        a_no_h[:, names.index("h")] = 0.0
+        assert _closed_loop_eigenvalues(a_no_h, lin.B, c[:4], k_no_h).real.max() < 1e-9, kind
+        assert _closed_loop_eigenvalues(lin.A, lin.B, c, k).real.max() < 0.0, kind
 
 
 # --- the plant for python-control ---------------------------------------------------------------------------

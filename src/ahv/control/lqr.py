@@ -7,8 +7,11 @@ The usual answer to "better than what?" in this field is a linear design on the 
   flight condition (:func:`ahv.analysis.trim.trim`) and linearised there (:func:`ahv.analysis.linearize`);
   its states are taken as ``x = (V, alpha, q, gamma, h)`` with ``gamma = theta - alpha``; inputs
   ``u = (delta_e, Phi)``. The altitude must be in the design: without it the loop closed on V and alpha
-  destabilises the altitude mode (measured on the linearised rigid, weak and strong models: a real root
-  of +0.036 1/s), because holding V while the altitude drifts changes the density and the forces;
+  has a real unstable root, +0.0348, +0.0345 and +0.0335 1/s on the linearised rigid, weak and strong
+  models at M 8 / 26 km (0.0340 to 0.0357 1/s at M 6.5 / 24 km and M 6 / 22 km; each within 1 %,
+  tests/test_controllers.py::test_lqr_without_h_in_the_design_leaves_one_real_unstable_root), because
+  holding V while the altitude drifts changes the density and the forces: without the h column of the
+  linear model (the density gradient) the root is gone;
 * augmented with the integrals of ``e_V = V - V_cmd`` and ``e_alpha = alpha - alpha_cmd``, the gain
   ``K = control.lqr(A_aug, B_aug, Q, R)``;
 * law: ``u = u_trim - K [V - V_cmd, alpha - alpha_cmd, q, gamma, h - h_cmd, int e_V, int e_alpha]``, with
