@@ -73,6 +73,30 @@ def test_scenario_actuators_section_round_trips():
         Scenario.from_toml_string(text)
 
 
+def test_scenario_elevator_limits():
+    """``delta_e_min_deg`` / ``delta_e_max_deg`` narrow Table 5's +-30 deg: defaults equal Table 5's, they
+    round-trip, reach ``ActuatorParams``, are refused outside +-30 deg or out of order, and bound the plant's
+    trim (the strong model's needs 13.08 deg at M 8 / 26 km, measured: outside [-30, 12] deg)."""
+    from ahv.errors import TrimError
+
+    assert load_scenario("fig3").actuators.params() == ActuatorParams()
+    s = changed("fig3", actuators={"delta_e_min_deg": -10.0, "delta_e_max_deg": 20.0})
+    assert Scenario.from_toml_string(s.to_toml()) == s
+    act = s.actuators.params()
+    assert (act.delta_e_min, act.delta_e_max) == (-10.0 * DEG, 20.0 * DEG)
+    text = load_scenario("fig3").to_toml()
+    for old, new in (
+        ("delta_e_min_deg = -30.0", "delta_e_min_deg = -31.0"),
+        ("delta_e_max_deg = 30.0", "delta_e_max_deg = 30.5"),
+        ("delta_e_max_deg = 30.0", "delta_e_max_deg = -30.0"),
+    ):
+        assert old in text
+        with pytest.raises(ConfigError, match="actuators.delta_e_m"):
+            Scenario.from_toml_string(text.replace(old, new))
+    with pytest.raises(TrimError, match=r"delta_e in \[-30, 12\] deg"):
+        simulate(changed("fig3", actuators={"delta_e_max_deg": 12.0}))
+
+
 @pytest.fixture(scope="module")
 def m6_direct():
     """fig3's commands from the M 6 / 24 km trim: the controller asks for Phi ~ 0.87, the engine chokes at

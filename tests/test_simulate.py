@@ -199,7 +199,8 @@ def test_plant_dispersions_and_initial_offsets_reach_the_plant():
 
 def test_plant_trim_is_computed_once_per_force_model_and_condition(monkeypatch):
     """Campaign workers (and repeated simulate() calls without a force model) reuse the deterministic plant
-    trim; a force model of other content (vehicle, calibration, options) or another condition trims again."""
+    trim; a force model of other content (vehicle, calibration, options), another condition or other
+    elevator limits trims again."""
     import ahv.sim.simulate as sim_mod
     from ahv.forces.model import ForceModel, ForceOptions
 
@@ -224,6 +225,11 @@ def test_plant_trim_is_computed_once_per_force_model_and_condition(monkeypatch):
     faster = base.model_copy(update={"flight": base.flight.model_copy(update={"mach": 8.2})})
     assert simulate(faster, force_model=fm)["V"][0] > first["V"][0]
     assert len(calls) == 4
+    narrow = base.model_copy(
+        update={"actuators": base.actuators.model_copy(update={"delta_e_min_deg": 10.0})}
+    )
+    simulate(narrow, force_model=fm)  # the elevator limits bound the trim
+    assert len(calls) == 5
 
 
 @pytest.mark.parametrize("source", ["table", "direct"])

@@ -24,12 +24,13 @@ final command, ``Delta = y_f - y0`` the commanded change):
   ``IAE = tau |Delta|``.
 * **control effort** = total actuator travel, int |rate| dt: ``delta_e_effort`` [rad] from ``delta_e_dot``,
   ``phi_effort`` [-] from ``phi_dot`` (the sum of ``|diff(position)|`` when the rate channel is absent).
-* **saturation time**: total time at a position limit of paper Table 5 (``|pos - limit| <= 1e-6``:
-  ``delta_e`` at +-30 deg, ``Phi`` at 0 or at its upper limit -- the ``phi_limit`` channel where the result
-  has it: 0.55 or the thermal-choking limit, whichever is lower at that sample; else 0.55) and at a rate
-  limit (``|rate| >= 0.995 rate_max``: 100 deg/s, 5 /s); each sample counts for the interval to the next
-  one (sample-and-hold). ``phi_choke_limited_time_s``: the time the throttle's upper limit is the choking
-  limit (``phi_limit`` below 0.55), whether or not Phi is at it.
+* **saturation time**: total time at a position limit of the scenario's ``[actuators]`` (default paper
+  Table 5; ``|pos - limit| <= 1e-6``: ``delta_e`` at its limits, +-30 deg by default, ``Phi`` at 0 or at
+  its upper limit -- the ``phi_limit`` channel where the result has it: 0.55 or the thermal-choking limit,
+  whichever is lower at that sample; else 0.55) and at a rate limit (``|rate| >= 0.995 rate_max``: 100
+  deg/s, 5 /s); each sample counts for the interval to the next one (sample-and-hold).
+  ``phi_choke_limited_time_s``: the time the throttle's upper limit is the choking limit (``phi_limit``
+  below 0.55), whether or not Phi is at it.
 * **flexible coordinates**: ``eta_*_peak`` = max |eta - eta(t0)|; ``eta_*_oscillatory_energy`` =
   int (eta - LP(eta))^2 dt [s], with LP a zero-phase (forward-backward) 2nd-order Butterworth low-pass at
   ``eta_cutoff_hz`` (0.5 Hz: well below the first bending modes, ~3-5 Hz, and above the rigid-body and
@@ -43,7 +44,7 @@ final command, ``Delta = y_f - y0`` the commanded change):
   distance outside its range, ``max(phi_cmd - phi_limit, phi_min - phi_cmd)`` [-] (negative: always
   inside), with ``phi_limit`` the limit at each sample (the ``phi_limit`` channel); ``phi_cmd_excess_time_s``
   the time with ``phi_cmd > phi_limit`` (the paper's "exceed[s] the ... saturation value ... for a long
-  time", Section 5); ``delta_e_cmd_excess_deg`` = max(|delta_e_cmd| beyond +-30 deg, 0) [deg].
+  time", Section 5); ``delta_e_cmd_excess_deg`` = max(delta_e_cmd beyond its limits, 0) [deg].
 * **flexible-mode growth**: ``eta_oscillation_growth`` = max over eta_f, eta_a of
   ``(rms_late + floor) / (rms_mid + floor)``, the RMS of ``eta - LP(eta)`` (the oscillatory part above) over
   the last quarter of the record (less its last ``3 / eta_cutoff_hz`` seconds, the filter's end transient)
@@ -270,7 +271,7 @@ def compute_metrics(
     band_fraction : float, default 0.02
         Settling band of ``V_settling_time_s`` as a fraction of the commanded change.
     actuators : ActuatorParams, optional
-        Position and rate limits (default: paper Table 5).
+        Position and rate limits (default: the run's scenario's ``[actuators]``, else paper Table 5).
     V_band_m_s : float, default 1
         Absolute band [m/s] of ``V_settling_time_1ms_s``.
     alpha_band_deg : float, default 0.05
@@ -289,7 +290,8 @@ def compute_metrics(
         from ahv.errors import ConfigError
 
         raise ConfigError(f"band_fraction={band_fraction} must be in (0, 1)")
-    act = actuators or ActuatorParams()
+    scenario = getattr(result, "scenario", None)
+    act = actuators or (scenario.actuators.params() if scenario is not None else ActuatorParams())
     t = result.t
     out: dict[str, Any] = {k: _NAN for k in METRIC_UNITS if k != "status"}
 

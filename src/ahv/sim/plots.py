@@ -79,12 +79,13 @@ def _suptitle(result: SimResult, what: str) -> str:
 
 
 def _limits(ax: Any, result: SimResult, key: str, scale: float) -> None:
-    """Dotted lines at the actuator position limits (paper Table 5) that the signal comes near (20 %)."""
+    """Dotted lines at the actuator position limits (the scenario's, else paper Table 5) that the signal comes
+    near (20 %)."""
     if key not in ("delta_e", "phi"):
         return
     from ahv.dynamics.actuators import ActuatorParams
 
-    act = ActuatorParams()
+    act = result.scenario.actuators.params() if result.scenario is not None else ActuatorParams()
     lo, hi = (act.delta_e_min, act.delta_e_max) if key == "delta_e" else (act.phi_min, act.phi_max)
     values = np.concatenate([result[n] for n in (key, f"{key}_cmd") if n in result.channels])
     values = values[np.isfinite(values)]

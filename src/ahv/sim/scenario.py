@@ -341,23 +341,42 @@ class Plant(_Model):
 
 
 class Actuators(_Model):
-    """The throttle's upper limit in the loop (:class:`ahv.dynamics.actuators.ActuatorParams`; the other
-    actuator values are paper Table 5's).
+    """The throttle's upper limit and the elevator's position limits in the loop
+    (:class:`ahv.dynamics.actuators.ActuatorParams`; the other actuator values are paper Table 5's).
 
     With ``phi_choke_limit`` (default) the throttle's position limit is ``min(0.55, (1 - phi_choke_margin)
     Phi_choke(state))``, the combustor's thermal-choking limit at the current flight state from the plant's
     force source: a controller that asks for more Phi than the engine can burn saturates the throttle.
     ``false`` keeps the constant 0.55; a state past choking then ends the run (status ``envelope``).
+
+    ``delta_e_min_deg`` / ``delta_e_max_deg`` narrow the elevator's position limits inside Table 5's +-30 deg
+    (the force table's elevator range): the plant's trim, the actuator and the controllers that use the
+    limits (the LQR's anti-windup and command clip) all take them.
     """
 
     phi_choke_limit: bool = True
     phi_choke_margin: float = Field(
         0.02, ge=0.0, lt=0.5, description="Fraction of Phi_choke kept free below the choking limit [-]."
     )
+    delta_e_min_deg: float = Field(-30.0, ge=-30.0, le=30.0, description="Elevator lower limit [deg].")
+    delta_e_max_deg: float = Field(30.0, ge=-30.0, le=30.0, description="Elevator upper limit [deg].")
+
+    @field_validator("delta_e_max_deg", mode="after")
+    @classmethod
+    def _max_above_min(cls, value: float, info: ValidationInfo) -> float:
+        low = info.data.get("delta_e_min_deg")
+        if low is not None and not value > low:
+            raise ValueError(f"must be > delta_e_min_deg = {low:g}")
+        return value
 
     def params(self) -> ActuatorParams:
-        """Paper Table 5's actuators with this throttle limit."""
-        return ActuatorParams(phi_choke_limit=self.phi_choke_limit, phi_choke_margin=self.phi_choke_margin)
+        """Paper Table 5's actuators with this throttle limit and these elevator limits."""
+        return ActuatorParams(
+            delta_e_min=self.delta_e_min_deg * DEG,
+            delta_e_max=self.delta_e_max_deg * DEG,
+            phi_choke_limit=self.phi_choke_limit,
+            phi_choke_margin=self.phi_choke_margin,
+        )
 
 
 class InitialOffset(_Model):

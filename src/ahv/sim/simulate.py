@@ -27,6 +27,7 @@ from ahv.control.interface import (
 )
 from ahv.control.user import check_controller
 from ahv.dynamics import DynamicModel
+from ahv.dynamics.actuators import ActuatorParams
 from ahv.dynamics.eom import DP, N_STATES, S
 from ahv.errors import DIVERGED, NONFINITE, OK, STATUS_NAMES, ConfigError, EnvelopeError, InputError
 from ahv.sim.closed_loop import (
@@ -59,8 +60,8 @@ _TRIMS: dict[tuple, tuple] = {}
 _TRIMS_MAX = 32  # choice: bounds the memo; a campaign worker needs one entry, a script a few
 
 
-def _plant_trim(model: str, fm, table, mach: float, altitude_m: float):
-    """The plant's nominal trim, memoised per (model, force model, table, flight condition).
+def _plant_trim(model: str, fm, table, mach: float, altitude_m: float, actuators=None):
+    """The plant's nominal trim, memoised per (model, force model, table, flight condition, actuator limits).
 
     A campaign simulates one scenario hundreds of times with the same force model and table; the trim is
     deterministic and the dispersions act after it (on the plant parameters and the initial state), so it
@@ -70,11 +71,12 @@ def _plant_trim(model: str, fm, table, mach: float, altitude_m: float):
     table, so the id is not reused while the entry lives).
     """
     options = tuple(sorted(fm.options.to_dict().items()))
-    key = (model, fm.vehicle.hash(), options, id(table), float(mach), float(altitude_m))
+    act = actuators or ActuatorParams()
+    key = (model, fm.vehicle.hash(), options, id(table), float(mach), float(altitude_m), act)
     hit = _TRIMS.get(key)
     if hit is not None and hit[0] is table:
         return hit[1]
-    op = trim(DynamicModel(model, fm, table=table), mach, altitude_m)
+    op = trim(DynamicModel(model, fm, table=table), mach, altitude_m, actuators=act)
     if len(_TRIMS) >= _TRIMS_MAX:
         _TRIMS.pop(next(iter(_TRIMS)))
     _TRIMS[key] = (table, op)
@@ -247,12 +249,12 @@ def simulate(scenario, *, force_model=None, table=None, controller=None, progres
             plant.dp[DP.K_RHO] = pl.density_factor
         # the controller's rigid design model (eta = 0): through the table's eta = 0 slice, 4x fewer corners
         design = DynamicModel("rigid", fm, table=tab.rigid_slice() if tab is not None else None)
-        op = _plant_trim(scenario.model, fm, tab, scenario.flight.mach, scenario.flight.altitude_m)
+        act = scenario.actuators.params()
+        op = _plant_trim(scenario.model, fm, tab, scenario.flight.mach, scenario.flight.altitude_m, act)
         setup = ControllerSetup(trim=op, design=design, dt_s=scenario.dt_s)
         kind, period, cp, c0, ctrl_names, ctrl_units, flex = _controller_arrays(ctrl, setup)
         if kind == EXTERNAL:
             ctrl.reset(op)
-        act = scenario.actuators.params()
         z0 = np.zeros(N_Z)
         z0[:N_STATES] = op.x
         z0[N_STATES], z0[N_STATES + 2] = op.u
