@@ -397,7 +397,7 @@ def test_lqr_without_h_in_the_design_leaves_one_real_unstable_root(mach, altitud
     linearised models (h included; the flexible states of the weak and strong models get no feedback),
     has one real root in the right half plane, of the value measured here (rel 1 %); it comes from the
     altitude's effect on the forces (the h column of A, the density gradient): without that column it is
-    gone. The design with h (the shipped one) is stable on all three."""
+    gone. The design with h (the shipped one) is stable on all three, slowly (its slowest root)."""
     k_no_h = _oracle_gain(DynamicModel("rigid"), mach, altitude_m, with_h=False)
     k = _oracle_gain(DynamicModel("rigid"), mach, altitude_m)
     for kind, root in zip(("rigid", "weak", "strong"), roots, strict=True):
@@ -415,7 +415,10 @@ def test_lqr_without_h_in_the_design_leaves_one_real_unstable_root(mach, altitud
         a_no_h = lin.A.copy()
         a_no_h[:, names.index("h")] = 0.0
         assert _closed_loop_eigenvalues(a_no_h, lin.B, c[:4], k_no_h).real.max() < 1e-9, kind
-        assert _closed_loop_eigenvalues(lin.A, lin.B, c, k).real.max() < 0.0, kind
+        slowest = _closed_loop_eigenvalues(lin.A, lin.B, c, k).real.max()
+        assert slowest < 0.0, kind
+        if kind == "rigid":  # the design's own loop: -0.00126, -0.00150, -0.00184 1/s measured
+            assert -0.002 < slowest < -0.001
 
 
 # --- the plant for python-control ---------------------------------------------------------------------------
