@@ -20,7 +20,7 @@ from ahv.dynamics import DynamicModel
 from ahv.errors import ConfigError
 from ahv.sim.closed_loop import BASE_CHANNELS
 from ahv.sim.metrics import compute_metrics
-from ahv.sim.scenario import Flight, load_scenario
+from ahv.sim.scenario import Flight, Scenario, load_scenario
 from ahv.sim.simulate import simulate
 from ahv.units import DEG
 
@@ -266,6 +266,60 @@ def test_lqr_runs_and_tracks(name, source):
     assert abs(r["alpha"][-1] - r["alpha_cmd"][-1]) / DEG < 0.05
     assert math.isfinite(m["V_settling_time_1ms_s"])
     assert np.all(r["phi"] <= r["phi_limit"] + 1e-12)
+    # the elevator command stays inside Table 5's +-30 deg (measured 4.0 to 17.0 deg), so its clip to the
+    # position limits never acts on these runs
+    assert np.max(np.abs(r["delta_e_unsat"])) < 30.0 * DEG
+    np.testing.assert_array_equal(r["delta_e_cmd"], r["delta_e_unsat"])
+
+
+class _Table5LimitsLQR(LQRController):
+    """The LQR with paper Table 5's elevator limits whatever the scenario's (the behaviour before the
+    scenario's ``[actuators]`` reached the controller)."""
+
+    def parameters(self, setup):
+        import dataclasses
+
+        from ahv.dynamics.actuators import ActuatorParams
+
+        return super().parameters(dataclasses.replace(setup, actuators=ActuatorParams()))
+
+
+@pytest.mark.parametrize("source", ["direct", "table"])
+def test_lqr_takes_the_elevator_limits_from_the_scenario(source):
+    """fig3's alpha step (+1 deg, V held, so the throttle stays inside its limits and leaves the integrals
+    alone) with the elevator's lower limit raised to 10 deg in ``[actuators]``. Measured 2026-12-25 (table
+    / direct): the LQR's first command, -1.05 / -0.98 deg (unclipped, ``delta_e_unsat``), is clipped to the
+    scenario's 10 deg, not to Table 5's -30; the elevator sits on 10 deg for 0.10 / 0.11 s and never goes
+    below; while the command is below 10 deg (the first 0.26 s) the anti-windup holds both integrals at
+    exactly zero; the alpha overshoot is 0.187 / 0.189 deg, against 0.344 / 0.347 deg with Table 5's limits
+    in the anti-windup (:class:`_Table5LimitsLQR`, whose alpha integral winds up to -0.0042 rad s there)."""
+    s = load_scenario("fig3")
+    data = s.model_dump()
+    data["commands"] = {**data["commands"], "velocity": []}
+    s = Scenario.model_validate(
+        {**data, "force_source": source, "actuators": {"delta_e_min_deg": 10.0, "delta_e_max_deg": 30.0}}
+    )
+    lo, hi = 10.0 * DEG, 30.0 * DEG
+    r = simulate(s, controller=LQRController(LQRConfig()))
+    assert r.status == "ok", r.message
+    m = compute_metrics(r)  # against the scenario's limits
+    # the position: on the scenario's limit, never beyond it
+    assert np.all(r["delta_e"] >= lo - 1e-12)
+    assert 0.05 < m["delta_e_saturation_time_s"] < 0.2
+    # the command: the unclipped law clipped to the scenario's limits
+    assert r["delta_e_unsat"][0] < 0.0
+    np.testing.assert_array_equal(r["delta_e_cmd"], np.clip(r["delta_e_unsat"], lo, hi))
+    # the anti-windup: frozen integrals while the command is below the scenario's lower limit
+    below = np.flatnonzero(r["delta_e_unsat"] > lo)[0]
+    assert below > 10 and np.all(r["alpha"][:below] < r["alpha_cmd"][:below])  # integrating would move them
+    assert np.all(r["int_e_alpha"][:below] == 0.0) and np.all(r["int_e_V"][:below] == 0.0)
+    assert m["alpha_overshoot_deg"] < 0.25
+    assert abs(r["V"][-1] - r["V_cmd"][-1]) < 0.1
+    assert abs(r["alpha"][-1] - r["alpha_cmd"][-1]) / DEG < 0.1
+    # the former behaviour winds the alpha integral up and overshoots more
+    old = simulate(s, controller=_Table5LimitsLQR(LQRConfig()))
+    assert np.any(old["int_e_alpha"][:below] < 0.0)
+    assert compute_metrics(old)["alpha_overshoot_deg"] > m["alpha_overshoot_deg"] + 0.1
 
 
 def test_lqr_gain_is_control_lqr_of_the_augmented_rigid_model():
@@ -346,7 +400,6 @@ def test_lqr_through_simulate_off_the_design_point_uses_the_gain_of_its_trim(mac
     -0.03 m/s, alpha error +0.062 / +0.081 deg (M 6.5 / M 6; still drifting with the slow altitude mode),
     V within 1 m/s from 24 / 21 s; the elevator command stays below 19.0 deg (never near +-30 deg)."""
     from ahv.forces.model import ForceModel
-    from ahv.sim.scenario import Scenario
     from ahv.table import cached_table
 
     s = load_scenario("fig3")

@@ -40,6 +40,8 @@ from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
+from ahv.dynamics.actuators import ActuatorParams
+
 
 class Y(IntEnum):
     """Index of each measured output in the compiled measurement vector."""
@@ -103,7 +105,7 @@ class Controller(Protocol):
 
 @dataclass(frozen=True)
 class ControllerSetup:
-    """What a controller is built from: the scenario's trim and the controller's design model.
+    """What a controller is built from: the scenario's trim, the controller's design model and the actuators.
 
     Attributes
     ----------
@@ -113,11 +115,15 @@ class ControllerSetup:
         The rigid design model at eta = 0 with nominal forces (paper Section 4), from the run's force source.
     dt_s : float
         The scenario's integration step [s].
+    actuators : ActuatorParams
+        The run's actuators (the scenario's ``[actuators]``; default paper Table 5): their position limits
+        are the ones a controller's anti-windup must use.
     """
 
     trim: Any
     design: Any
     dt_s: float
+    actuators: ActuatorParams = ActuatorParams()
 
 
 class CompiledController:

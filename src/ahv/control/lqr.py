@@ -4,7 +4,8 @@ alpha errors, designed on the rigid model linearised at the scenario's flight co
 The usual answer to "better than what?" in this field is a linear design on the linearised model. Here:
 
 * design model: the rigid model (paper Eq. (33)) at eta = 0 with nominal forces, trimmed at the scenario's
-  flight condition (:func:`ahv.analysis.trim.trim`) and linearised there (:func:`ahv.analysis.linearize`);
+  flight condition (:func:`ahv.analysis.trim.trim`, within the run's elevator limits) and linearised there
+  (:func:`ahv.analysis.linearize`);
   its states are taken as ``x = (V, alpha, q, gamma, h)`` with ``gamma = theta - alpha``; inputs
   ``u = (delta_e, Phi)``. The altitude must be in the design: without it the loop closed on V and alpha
   has a real unstable root, +0.0348, +0.0345 and +0.0335 1/s on the linearised rigid, weak and strong
@@ -19,8 +20,17 @@ The usual answer to "better than what?" in this field is a linear design on the 
   alpha are tracked exactly (integral action); the altitude is only held proportionally: an alpha command
   at fixed V has no level-flight equilibrium at the trim altitude, so the vehicle settles at the altitude
   where it has one;
-* anti-windup: an integral stops integrating while an actuator it drives is at its limit in the direction
-  the integral pushes (the throttle's limit is the moving ``phi_max`` measurement, the elevator's +-30 deg);
+* limits: the elevator command is clipped to the run's elevator position limits
+  (``ControllerSetup.actuators``: the scenario's ``[actuators]``, by default paper Table 5's +-30 deg), as a
+  flight computer sends it; the ``delta_e_unsat`` channel keeps the unclipped law. The Phi command is not
+  clipped (the actuator clips it). On fig3 and fig4 the elevator command stays within 4.0 to 17.0 deg, so
+  the clip never acts there (tests/test_controllers.py::test_lqr_runs_and_tracks);
+* anti-windup: an integral stops integrating while the unclipped command of an actuator it drives is at or
+  beyond that actuator's limit in the direction the integral pushes (the throttle's limit is the moving
+  ``phi_max`` measurement, the elevator's the run's limits). With the elevator's lower limit raised to
+  10 deg, a 1 deg alpha step at fixed V holds both integrals at zero while the command is below it, and
+  overshoots by 0.19 deg, against 0.34 deg with Table 5's limits in the anti-windup
+  (tests/test_controllers.py::test_lqr_takes_the_elevator_limits_from_the_scenario);
 * it measures only rigid states (V, alpha, q, gamma, h), like the paper's controller.
 
 Weights (Bryson's rule, ``Q_ii = 1 / (largest acceptable value)^2``; choice, settable in the scenario):
@@ -101,7 +111,7 @@ def design_matrices(setup: ControllerSetup) -> tuple[np.ndarray, np.ndarray]:
     from ahv.analysis.linearize import linearize
     from ahv.analysis.trim import trim
 
-    op = trim(setup.design, setup.trim.mach, setup.trim.altitude_m)
+    op = trim(setup.design, setup.trim.mach, setup.trim.altitude_m, actuators=setup.actuators)
     lin = linearize(setup.design, op)
     names = list(lin.state_names)
     keep = [names.index(s) for s in ("V", "alpha", "q", "theta", "h")]
@@ -144,15 +154,13 @@ class LQRController(CompiledController):
         return self.gain
 
     def parameters(self, setup: ControllerSetup) -> np.ndarray:
-        """Parameter vector: ``K`` row-major, the plant's trim inputs, the elevator limits."""
-        from ahv.dynamics.actuators import ActuatorParams
-
+        """Parameter vector: ``K`` row-major, the plant's trim inputs, the run's elevator position limits
+        (``setup.actuators``, the scenario's ``[actuators]``)."""
         k = self.design(setup)
-        act = ActuatorParams()
         cp = np.zeros(N_CP)
         cp[_K:_U0] = k.ravel()
         cp[_U0 : _U0 + 2] = setup.trim.u
-        cp[_DE_LIM], cp[_DE_LIM + 1] = act.delta_e_min, act.delta_e_max
+        cp[_DE_LIM], cp[_DE_LIM + 1] = setup.actuators.delta_e_min, setup.actuators.delta_e_max
         return cp
 
     def initial_state(self, setup: ControllerSetup | None = None) -> np.ndarray:
@@ -172,7 +180,9 @@ def lqr_kernel(t, y, r, first, cp, c, cdot, cmd, diag):
         u_ph -= cp[_K + N_X + N_I + j] * e[j]
     if not (math.isfinite(u_de) and math.isfinite(u_ph)):
         return NONFINITE
-    cmd[0] = u_de
+    # the command clipped to the position limits, as a flight computer sends it (the actuator clips alike);
+    # delta_e_unsat keeps the unclipped value
+    cmd[0] = min(max(u_de, cp[_DE_LIM]), cp[_DE_LIM + 1])
     cmd[1] = u_ph
     high_ph, low_ph = u_ph >= y[Y.PHI_MAX], u_ph <= 0.0
     high_de, low_de = u_de >= cp[_DE_LIM + 1], u_de <= cp[_DE_LIM]

@@ -251,7 +251,7 @@ def simulate(scenario, *, force_model=None, table=None, controller=None, progres
         design = DynamicModel("rigid", fm, table=tab.rigid_slice() if tab is not None else None)
         act = scenario.actuators.params()
         op = _plant_trim(scenario.model, fm, tab, scenario.flight.mach, scenario.flight.altitude_m, act)
-        setup = ControllerSetup(trim=op, design=design, dt_s=scenario.dt_s)
+        setup = ControllerSetup(trim=op, design=design, dt_s=scenario.dt_s, actuators=act)
         kind, period, cp, c0, ctrl_names, ctrl_units, flex = _controller_arrays(ctrl, setup)
         if kind == EXTERNAL:
             ctrl.reset(op)
