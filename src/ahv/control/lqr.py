@@ -5,21 +5,28 @@ The usual answer to "better than what?" in this field is a linear design on the 
 
 * design model: the rigid model (paper Eq. (33)) at eta = 0 with nominal forces, trimmed at the scenario's
   flight condition (:func:`ahv.analysis.trim.trim`, within the run's elevator limits) and linearised there
-  (:func:`ahv.analysis.linearize`);
-  its states are taken as ``x = (V, alpha, q, gamma, h)`` with ``gamma = theta - alpha``; inputs
-  ``u = (delta_e, Phi)``. The altitude must be in the design: without it the loop closed on V and alpha
-  has a real unstable root, +0.0348, +0.0345 and +0.0335 1/s on the linearised rigid, weak and strong
-  models at M 8 / 26 km (0.0340 to 0.0357 1/s at M 6.5 / 24 km and M 6 / 22 km; each within 1 %,
+  (:func:`ahv.analysis.linearize`); its states are taken as ``x = (V, alpha, q, gamma, h)`` with
+  ``gamma = theta - alpha``; inputs ``u = (delta_e, Phi)``. The altitude must be in the design: without it
+  the loop closed on V and alpha has a real unstable root, +0.0348, +0.0345 and +0.0335 1/s on the
+  linearised rigid, weak and strong models at M 8 / 26 km (0.0340 to 0.0357 1/s at M 6.5 / 24 km and
+  M 6 / 22 km; each within 1 %,
   tests/test_controllers.py::test_lqr_without_h_in_the_design_leaves_one_real_unstable_root), because
   holding V while the altitude drifts changes the density and the forces: without the h column of the
   linear model (the density gradient) the root is gone;
 * augmented with the integrals of ``e_V = V - V_cmd`` and ``e_alpha = alpha - alpha_cmd``, the gain
-  ``K = control.lqr(A_aug, B_aug, Q, R)``;
+  ``K = control.lqr(A_aug, B_aug, Q, R)``, designed for every run at its own trim: from M 6.5 / 24 km and
+  M 6 / 22 km the gain a run uses equals an independent design at that trim (rtol 1e-6), differs from the
+  M 8 / 26 km one by 3.0 % to 7.7 % (Frobenius norm), and fig3's commands are tracked (V within 0.1 m/s
+  after 100 s, alpha within 0.1 deg over the last 10 s;
+  tests/test_controllers.py::test_lqr_through_simulate_off_the_design_point_uses_the_gain_of_its_trim);
 * law: ``u = u_trim - K [V - V_cmd, alpha - alpha_cmd, q, gamma, h - h_cmd, int e_V, int e_alpha]``, with
   ``u_trim`` the *plant's* trim inputs, so the run starts without a bump; the integrals start at zero. V and
-  alpha are tracked exactly (integral action); the altitude is only held proportionally: an alpha command
-  at fixed V has no level-flight equilibrium at the trim altitude, so the vehicle settles at the altitude
-  where it has one;
+  alpha are tracked without steady-state error (integral action), but slowly: the design's slowest
+  closed-loop root is -0.0013 to -0.0018 1/s at those three conditions (in
+  tests/test_controllers.py::test_lqr_without_h_in_the_design_leaves_one_real_unstable_root), and 0.03 to
+  0.08 deg of alpha error remain after fig3's 100 s. The altitude is only held proportionally: an alpha
+  command at fixed V has no level-flight equilibrium at the trim altitude, so the vehicle settles at the
+  altitude where it has one;
 * limits: the elevator command is clipped to the run's elevator position limits
   (``ControllerSetup.actuators``: the scenario's ``[actuators]``, by default paper Table 5's +-30 deg), as a
   flight computer sends it; the ``delta_e_unsat`` channel keeps the unclipped law. The Phi command is not
