@@ -20,9 +20,11 @@ from ahv.dynamics import DynamicModel
 from ahv.errors import ConfigError
 from ahv.sim.closed_loop import BASE_CHANNELS
 from ahv.sim.metrics import compute_metrics
-from ahv.sim.scenario import Flight, load_scenario
+from ahv.sim.scenario import Flight, Scenario, load_scenario
 from ahv.sim.simulate import simulate
 from ahv.units import DEG
+
+N_DESIGN = 5  # the LQR's design states (V, alpha, q, gamma, h)
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "pi_controller.py"
@@ -264,6 +266,60 @@ def test_lqr_runs_and_tracks(name, source):
     assert abs(r["alpha"][-1] - r["alpha_cmd"][-1]) / DEG < 0.05
     assert math.isfinite(m["V_settling_time_1ms_s"])
     assert np.all(r["phi"] <= r["phi_limit"] + 1e-12)
+    # the elevator command stays inside Table 5's +-30 deg (measured 4.0 to 17.0 deg), so its clip to the
+    # position limits never acts on these runs
+    assert np.max(np.abs(r["delta_e_unsat"])) < 30.0 * DEG
+    np.testing.assert_array_equal(r["delta_e_cmd"], r["delta_e_unsat"])
+
+
+class _Table5LimitsLQR(LQRController):
+    """The LQR with paper Table 5's elevator limits whatever the scenario's (the behaviour before the
+    scenario's ``[actuators]`` reached the controller)."""
+
+    def parameters(self, setup):
+        import dataclasses
+
+        from ahv.dynamics.actuators import ActuatorParams
+
+        return super().parameters(dataclasses.replace(setup, actuators=ActuatorParams()))
+
+
+@pytest.mark.parametrize("source", ["direct", "table"])
+def test_lqr_takes_the_elevator_limits_from_the_scenario(source):
+    """fig3's alpha step (+1 deg, V held, so the throttle stays inside its limits and leaves the integrals
+    alone) with the elevator's lower limit raised to 10 deg in ``[actuators]``. Measured 2026-12-25 (table
+    / direct): the LQR's first command, -1.05 / -0.98 deg (unclipped, ``delta_e_unsat``), is clipped to the
+    scenario's 10 deg, not to Table 5's -30; the elevator sits on 10 deg for 0.10 / 0.11 s and never goes
+    below; while the command is below 10 deg (the first 0.26 s) the anti-windup holds both integrals at
+    exactly zero; the alpha overshoot is 0.187 / 0.189 deg, against 0.344 / 0.347 deg with Table 5's limits
+    in the anti-windup (:class:`_Table5LimitsLQR`, whose alpha integral winds up to -0.0042 rad s there)."""
+    s = load_scenario("fig3")
+    data = s.model_dump()
+    data["commands"] = {**data["commands"], "velocity": []}
+    s = Scenario.model_validate(
+        {**data, "force_source": source, "actuators": {"delta_e_min_deg": 10.0, "delta_e_max_deg": 30.0}}
+    )
+    lo, hi = 10.0 * DEG, 30.0 * DEG
+    r = simulate(s, controller=LQRController(LQRConfig()))
+    assert r.status == "ok", r.message
+    m = compute_metrics(r)  # against the scenario's limits
+    # the position: on the scenario's limit, never beyond it
+    assert np.all(r["delta_e"] >= lo - 1e-12)
+    assert 0.05 < m["delta_e_saturation_time_s"] < 0.2
+    # the command: the unclipped law clipped to the scenario's limits
+    assert r["delta_e_unsat"][0] < 0.0
+    np.testing.assert_array_equal(r["delta_e_cmd"], np.clip(r["delta_e_unsat"], lo, hi))
+    # the anti-windup: frozen integrals while the command is below the scenario's lower limit
+    below = np.flatnonzero(r["delta_e_unsat"] > lo)[0]
+    assert below > 10 and np.all(r["alpha"][:below] < r["alpha_cmd"][:below])  # integrating would move them
+    assert np.all(r["int_e_alpha"][:below] == 0.0) and np.all(r["int_e_V"][:below] == 0.0)
+    assert m["alpha_overshoot_deg"] < 0.25
+    assert abs(r["V"][-1] - r["V_cmd"][-1]) < 0.1
+    assert abs(r["alpha"][-1] - r["alpha_cmd"][-1]) / DEG < 0.1
+    # the former behaviour winds the alpha integral up and overshoots more
+    old = simulate(s, controller=_Table5LimitsLQR(LQRConfig()))
+    assert np.any(old["int_e_alpha"][:below] < 0.0)
+    assert compute_metrics(old)["alpha_overshoot_deg"] > m["alpha_overshoot_deg"] + 0.1
 
 
 def test_lqr_gain_is_control_lqr_of_the_augmented_rigid_model():
@@ -304,6 +360,118 @@ def test_lqr_gain_is_control_lqr_of_the_augmented_rigid_model():
         cc[N_X:, m:] = np.eye(N_I)
         bb = np.vstack([lin.B, np.zeros((N_I, 2))])
         assert np.linalg.eigvals(acl - bb @ k @ cc).real.max() < 0.0, kind
+
+
+def _oracle_gain(dyn, mach, altitude_m, with_h=True):
+    """The LQR gain designed here without ``ahv.control.lqr``: trim and linearise ``dyn``, change theta to
+    gamma = theta - alpha, augment with the V and alpha error integrals, K = R^-1 B' P with P from scipy's
+    continuous algebraic Riccati solver, and ``LQRConfig()``'s Bryson weights. ``with_h=False``: the design
+    states without h (its row, column and weight dropped); K is then 2 x 6."""
+    import scipy.linalg
+
+    lin = linearize(dyn, trim(dyn, mach, altitude_m))
+    names = list(lin.state_names)
+    t = np.zeros((5, len(names)))  # rows: V, alpha, q, gamma, h
+    for i, s in enumerate(("V", "alpha", "q", "theta", "h")):
+        t[i, names.index(s)] = 1.0
+    t[3, names.index("alpha")] = -1.0
+    keep = [0, 1, 2, 3, 4] if with_h else [0, 1, 2, 3]
+    n = len(keep)
+    a_aug = np.zeros((n + 2, n + 2))
+    a_aug[:n, :n] = (t @ lin.A @ np.linalg.inv(t))[np.ix_(keep, keep)]
+    a_aug[n, 0] = a_aug[n + 1, 1] = 1.0
+    b_aug = np.vstack([(t @ lin.B)[keep], np.zeros((2, 2))])
+    q, r = LQRConfig().weights()
+    q = q[np.ix_(keep + [5, 6], keep + [5, 6])]
+    return np.linalg.solve(r, b_aug.T @ scipy.linalg.solve_continuous_are(a_aug, b_aug, q, r))
+
+
+@pytest.mark.parametrize("source", ["direct", "table"])
+@pytest.mark.parametrize(("mach", "altitude_m"), [(6.5, 24_000.0), (6.0, 22_000.0)])
+def test_lqr_through_simulate_off_the_design_point_uses_the_gain_of_its_trim(mach, altitude_m, source):
+    """fig3's commands from M 6.5 / 24 km and M 6 / 22 km: the gain the run used is the design at the
+    scenario's trim (oracle: :func:`_oracle_gain` on the run's rigid design model, the direct forces or the
+    default table's eta = 0 slice), not the M 8 / 26 km one, and the run tracks.
+
+    Measured (2026-12-25, both sources): the run's gain equals the oracle's bit for bit (python-control
+    0.10 without slycot solves the Riccati equation with the same scipy routine); the M 8 / 26 km gain of
+    the same source differs from it by 1.2 to 47 element-wise at most (the alpha -> Phi gain; 11 or 12 of
+    the 14 entries by more than 1 %), by 3.0 % to 7.7 % in Frobenius norm. After 100 s: V error -0.06 /
+    -0.03 m/s, alpha error +0.062 / +0.081 deg (M 6.5 / M 6; still drifting with the slow altitude mode),
+    V within 1 m/s from 24 / 21 s; the elevator command stays below 19.0 deg (never near +-30 deg)."""
+    from ahv.forces.model import ForceModel
+    from ahv.table import cached_table
+
+    s = load_scenario("fig3")
+    s = Scenario.model_validate(
+        {**s.model_dump(), "flight": {"mach": mach, "altitude_m": altitude_m}, "force_source": source}
+    )
+    ctrl = LQRController(LQRConfig())
+    r = simulate(s, controller=ctrl)
+    assert r.status == "ok", r.message
+    tab = cached_table(ForceModel()).rigid_slice() if source == "table" else None
+    k = _oracle_gain(DynamicModel("rigid", table=tab), mach, altitude_m)
+    np.testing.assert_allclose(ctrl.gain, k, rtol=1e-6)  # room for another Riccati solver (slycot)
+    k_8 = _oracle_gain(DynamicModel("rigid", table=tab), 8.0, 26_000.0)
+    assert np.max(np.abs(k - k_8) / np.abs(k_8)) > 1.0  # 1e6 times the tolerance above
+    assert np.linalg.norm(k - k_8) / np.linalg.norm(k_8) > 0.02
+    assert abs(r["V"][-1] - r["V_cmd"][-1]) < 0.1
+    last = r.t >= r.t[-1] - 10.0
+    assert np.max(np.abs(r["alpha"][last] - r["alpha_cmd"][last])) / DEG < 0.1
+    assert compute_metrics(r)["V_settling_time_1ms_s"] < 30.0
+    assert np.all(r["phi"] <= r["phi_limit"] + 1e-12)
+    assert np.max(np.abs(r["delta_e_unsat"])) < 20.0 * DEG
+
+
+def _closed_loop_eigenvalues(a, b, c, gain):
+    """Eigenvalues of ``dx/dt = a x + b u`` with the two error integrals ``d/dt (int e_V, int e_alpha) = (c[0]
+    x, c[1] x)`` and ``u = -gain [c x, int e_V, int e_alpha]`` (``c``: the measured design states)."""
+    n_x, m = c.shape
+    acl = np.zeros((m + 2, m + 2))
+    acl[:m, :m] = a
+    acl[m, :m], acl[m + 1, :m] = c[0], c[1]
+    cc = np.zeros((n_x + 2, m + 2))
+    cc[:n_x, :m] = c
+    cc[n_x:, m:] = np.eye(2)
+    return np.linalg.eigvals(acl - np.vstack([b, np.zeros((2, 2))]) @ gain @ cc)
+
+
+@pytest.mark.parametrize(
+    ("mach", "altitude_m", "roots"),
+    [
+        # the unstable root [1/s] on the rigid, weak and strong models, measured with this test 2026-12-25
+        (8.0, 26_000.0, (0.03478, 0.03452, 0.03353)),
+        (6.5, 24_000.0, (0.03544, 0.03502, 0.03395)),
+        (6.0, 22_000.0, (0.03572, 0.03531, 0.03400)),
+    ],
+)
+def test_lqr_without_h_in_the_design_leaves_one_real_unstable_root(mach, altitude_m, roots):
+    """The reason h is in the design (module docstring): the same design without h, closed on the full
+    linearised models (h included; the flexible states of the weak and strong models get no feedback),
+    has one real root in the right half plane, of the value measured here (rel 1 %); it comes from the
+    altitude's effect on the forces (the h column of A, the density gradient): without that column it is
+    gone. The design with h (the shipped one) is stable on all three, slowly (its slowest root)."""
+    k_no_h = _oracle_gain(DynamicModel("rigid"), mach, altitude_m, with_h=False)
+    k = _oracle_gain(DynamicModel("rigid"), mach, altitude_m)
+    for kind, root in zip(("rigid", "weak", "strong"), roots, strict=True):
+        dyn = DynamicModel(kind)
+        lin = linearize(dyn, trim(dyn, mach, altitude_m))
+        names = list(lin.state_names)
+        c = np.zeros((N_DESIGN, lin.A.shape[0]))  # the measured design states V, alpha, q, gamma, h
+        for i, s in enumerate(("V", "alpha", "q", "theta", "h")):
+            c[i, names.index(s)] = 1.0
+        c[3, names.index("alpha")] = -1.0
+        ev = _closed_loop_eigenvalues(lin.A, lin.B, c[:4], k_no_h)
+        unstable = ev[ev.real > 0.0]
+        assert unstable.size == 1 and unstable[0].imag == 0.0, (kind, unstable)
+        assert unstable[0].real == pytest.approx(root, rel=0.01), kind
+        a_no_h = lin.A.copy()
+        a_no_h[:, names.index("h")] = 0.0
+        assert _closed_loop_eigenvalues(a_no_h, lin.B, c[:4], k_no_h).real.max() < 1e-9, kind
+        slowest = _closed_loop_eigenvalues(lin.A, lin.B, c, k).real.max()
+        assert slowest < 0.0, kind
+        if kind == "rigid":  # the design's own loop: -0.00126, -0.00150, -0.00184 1/s measured
+            assert -0.002 < slowest < -0.001
 
 
 # --- the plant for python-control ---------------------------------------------------------------------------

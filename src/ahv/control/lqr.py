@@ -4,20 +4,40 @@ alpha errors, designed on the rigid model linearised at the scenario's flight co
 The usual answer to "better than what?" in this field is a linear design on the linearised model. Here:
 
 * design model: the rigid model (paper Eq. (33)) at eta = 0 with nominal forces, trimmed at the scenario's
-  flight condition (:func:`ahv.analysis.trim.trim`) and linearised there (:func:`ahv.analysis.linearize`);
-  its states are taken as ``x = (V, alpha, q, gamma, h)`` with ``gamma = theta - alpha``; inputs
-  ``u = (delta_e, Phi)``. The altitude must be in the design: without it the loop closed on V and alpha
-  destabilises the altitude mode (measured on the linearised rigid, weak and strong models: a real root
-  of +0.036 1/s), because holding V while the altitude drifts changes the density and the forces;
+  flight condition (:func:`ahv.analysis.trim.trim`, within the run's elevator limits) and linearised there
+  (:func:`ahv.analysis.linearize`); its states are taken as ``x = (V, alpha, q, gamma, h)`` with
+  ``gamma = theta - alpha``; inputs ``u = (delta_e, Phi)``. The altitude must be in the design: without it
+  the loop closed on V and alpha has a real unstable root, +0.0348, +0.0345 and +0.0335 1/s on the
+  linearised rigid, weak and strong models at M 8 / 26 km (0.0340 to 0.0357 1/s at M 6.5 / 24 km and
+  M 6 / 22 km; each within 1 %,
+  tests/test_controllers.py::test_lqr_without_h_in_the_design_leaves_one_real_unstable_root), because
+  holding V while the altitude drifts changes the density and the forces: without the h column of the
+  linear model (the density gradient) the root is gone;
 * augmented with the integrals of ``e_V = V - V_cmd`` and ``e_alpha = alpha - alpha_cmd``, the gain
-  ``K = control.lqr(A_aug, B_aug, Q, R)``;
+  ``K = control.lqr(A_aug, B_aug, Q, R)``, designed for every run at its own trim: from M 6.5 / 24 km and
+  M 6 / 22 km the gain a run uses equals an independent design at that trim (rtol 1e-6), differs from the
+  M 8 / 26 km one by 3.0 % to 7.7 % (Frobenius norm), and fig3's commands are tracked (V within 0.1 m/s
+  after 100 s, alpha within 0.1 deg over the last 10 s;
+  tests/test_controllers.py::test_lqr_through_simulate_off_the_design_point_uses_the_gain_of_its_trim);
 * law: ``u = u_trim - K [V - V_cmd, alpha - alpha_cmd, q, gamma, h - h_cmd, int e_V, int e_alpha]``, with
   ``u_trim`` the *plant's* trim inputs, so the run starts without a bump; the integrals start at zero. V and
-  alpha are tracked exactly (integral action); the altitude is only held proportionally: an alpha command
-  at fixed V has no level-flight equilibrium at the trim altitude, so the vehicle settles at the altitude
-  where it has one;
-* anti-windup: an integral stops integrating while an actuator it drives is at its limit in the direction
-  the integral pushes (the throttle's limit is the moving ``phi_max`` measurement, the elevator's +-30 deg);
+  alpha are tracked without steady-state error (integral action), but slowly: the design's slowest
+  closed-loop root is -0.0013 to -0.0018 1/s at those three conditions (in
+  tests/test_controllers.py::test_lqr_without_h_in_the_design_leaves_one_real_unstable_root), and 0.03 to
+  0.08 deg of alpha error remain after fig3's 100 s. The altitude is only held proportionally: an alpha
+  command at fixed V has no level-flight equilibrium at the trim altitude, so the vehicle settles at the
+  altitude where it has one;
+* limits: the elevator command is clipped to the run's elevator position limits
+  (``ControllerSetup.actuators``: the scenario's ``[actuators]``, by default paper Table 5's +-30 deg), as a
+  flight computer sends it; the ``delta_e_unsat`` channel keeps the unclipped law. The Phi command is not
+  clipped (the actuator clips it). On fig3 and fig4 the elevator command stays within 4.0 to 17.0 deg, so
+  the clip never acts there (tests/test_controllers.py::test_lqr_runs_and_tracks);
+* anti-windup: an integral stops integrating while the unclipped command of an actuator it drives is at or
+  beyond that actuator's limit in the direction the integral pushes (the throttle's limit is the moving
+  ``phi_max`` measurement, the elevator's the run's limits). With the elevator's lower limit raised to
+  10 deg, a 1 deg alpha step at fixed V holds both integrals at zero while the command is below it, and
+  overshoots by 0.19 deg, against 0.34 deg with Table 5's limits in the anti-windup
+  (tests/test_controllers.py::test_lqr_takes_the_elevator_limits_from_the_scenario);
 * it measures only rigid states (V, alpha, q, gamma, h), like the paper's controller.
 
 Weights (Bryson's rule, ``Q_ii = 1 / (largest acceptable value)^2``; choice, settable in the scenario):
@@ -98,7 +118,7 @@ def design_matrices(setup: ControllerSetup) -> tuple[np.ndarray, np.ndarray]:
     from ahv.analysis.linearize import linearize
     from ahv.analysis.trim import trim
 
-    op = trim(setup.design, setup.trim.mach, setup.trim.altitude_m)
+    op = trim(setup.design, setup.trim.mach, setup.trim.altitude_m, actuators=setup.actuators)
     lin = linearize(setup.design, op)
     names = list(lin.state_names)
     keep = [names.index(s) for s in ("V", "alpha", "q", "theta", "h")]
@@ -141,15 +161,13 @@ class LQRController(CompiledController):
         return self.gain
 
     def parameters(self, setup: ControllerSetup) -> np.ndarray:
-        """Parameter vector: ``K`` row-major, the plant's trim inputs, the elevator limits."""
-        from ahv.dynamics.actuators import ActuatorParams
-
+        """Parameter vector: ``K`` row-major, the plant's trim inputs, the run's elevator position limits
+        (``setup.actuators``, the scenario's ``[actuators]``)."""
         k = self.design(setup)
-        act = ActuatorParams()
         cp = np.zeros(N_CP)
         cp[_K:_U0] = k.ravel()
         cp[_U0 : _U0 + 2] = setup.trim.u
-        cp[_DE_LIM], cp[_DE_LIM + 1] = act.delta_e_min, act.delta_e_max
+        cp[_DE_LIM], cp[_DE_LIM + 1] = setup.actuators.delta_e_min, setup.actuators.delta_e_max
         return cp
 
     def initial_state(self, setup: ControllerSetup | None = None) -> np.ndarray:
@@ -169,7 +187,9 @@ def lqr_kernel(t, y, r, first, cp, c, cdot, cmd, diag):
         u_ph -= cp[_K + N_X + N_I + j] * e[j]
     if not (math.isfinite(u_de) and math.isfinite(u_ph)):
         return NONFINITE
-    cmd[0] = u_de
+    # the command clipped to the position limits, as a flight computer sends it (the actuator clips alike);
+    # delta_e_unsat keeps the unclipped value
+    cmd[0] = min(max(u_de, cp[_DE_LIM]), cp[_DE_LIM + 1])
     cmd[1] = u_ph
     high_ph, low_ph = u_ph >= y[Y.PHI_MAX], u_ph <= 0.0
     high_de, low_de = u_de >= cp[_DE_LIM + 1], u_de <= cp[_DE_LIM]
