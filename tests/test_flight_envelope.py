@@ -52,6 +52,15 @@ def _max_diff(a, b, channel):
     return float(np.max(np.abs(a.channels[channel] - b.channels[channel])))
 
 
+def _agreement(tab, direct, label):
+    """(max |dV| [m/s], max |dalpha| [deg]) of a table run against its direct twin, printed (``pytest -s``:
+    the numbers docs/force-table.md quotes)."""
+    assert tab.status == "ok" and direct.status == "ok", (tab.message, direct.message)
+    dv, da = _max_diff(tab, direct, "V"), _max_diff(tab, direct, "alpha") / DEG
+    print(f"\n{label}: max |dV| = {dv:.3f} m/s, max |dalpha| = {da:.4f} deg")
+    return dv, da
+
+
 # --- the throttle's choking limit ----------------------------------------------------------------------
 def test_actuator_params_choke_fields():
     act = ActuatorParams()
@@ -190,19 +199,17 @@ def test_table1_second_condition_runs_on_the_table(table):
     choking"); within 1 m/s and 0.05 deg of the direct forces now."""
     s = changed("fig3", flight={"mach": 6.5, "altitude_m": 24_000.0})
     tab, direct = simulate(s, table=table), simulate(s.model_copy(update={"force_source": "direct"}))
-    assert tab.status == "ok" and direct.status == "ok", (tab.message, direct.message)
-    assert _max_diff(tab, direct, "V") < 1.0
-    assert _max_diff(tab, direct, "alpha") < 0.05 * DEG
+    dv, da = _agreement(tab, direct, "fig3 from M 6.5 / 24 km")
+    assert dv < 1.0 and da < 0.05
 
 
 def test_negative_steps_run_on_the_table(table):
     """Issue 13: dV = -50 m/s, dalpha = -1 deg stopped at t = 57.7 s (eta_a = 8, the former axis end)."""
     s = negative_steps()
     tab, direct = simulate(s, table=table), simulate(s.model_copy(update={"force_source": "direct"}))
-    assert tab.status == "ok" and direct.status == "ok", (tab.message, direct.message)
+    dv, da = _agreement(tab, direct, "fig3, dV = -50 m/s, dalpha = -1 deg")
     assert tab.channels["eta_a"].max() > 8.0 and tab.channels["h"].min() < 20_500.0  # beyond the former box
-    assert _max_diff(tab, direct, "V") < 1.0
-    assert _max_diff(tab, direct, "alpha") < 0.05 * DEG
+    assert dv < 1.0 and da < 0.05
 
 
 @pytest.mark.parametrize("name", ["fig2a", "fig2b", "fig2c"])
@@ -210,9 +217,26 @@ def test_fig2_runs_on_the_table(table, name):
     s = load_scenario(name)
     assert s.force_source == "table"
     tab, direct = simulate(s, table=table), simulate(s.model_copy(update={"force_source": "direct"}))
-    assert tab.status == "ok" and direct.status == "ok", (tab.message, direct.message)
-    assert _max_diff(tab, direct, "V") < 1.0
-    assert _max_diff(tab, direct, "alpha") < 0.05 * DEG
+    dv, da = _agreement(tab, direct, name)
+    assert dv < 1.0 and da < 0.05
+
+
+@pytest.mark.parametrize(
+    ("name", "fields"),
+    [
+        ("fig3", {}),
+        ("fig4", {}),  # Eq. (57)-(58) disturbances, T, D, M x 1.2
+        ("fig3", {"flight": {"mach": 6.0, "altitude_m": 24_000.0}}),  # Phi on its choking limit for ~52 s
+    ],
+    ids=["fig3", "fig4", "fig3-M6-24km"],
+)
+def test_closed_loop_on_the_table_follows_the_direct_forces(table, name, fields):
+    """docs/force-table.md's closed-loop agreement: max |dV| < 1 m/s and |dalpha| < 0.05 deg over the run
+    between the default table and the direct forces (the other runs it lists: the tests above)."""
+    s = changed(name, **fields)
+    tab, direct = simulate(s, table=table), simulate(s.model_copy(update={"force_source": "direct"}))
+    dv, da = _agreement(tab, direct, f"{name} {fields}")
+    assert dv < 1.0 and da < 0.05
 
 
 # --- envelope exits that say what left which range ------------------------------------------------------
