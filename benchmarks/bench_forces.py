@@ -10,12 +10,18 @@ replaces. The build is timed after a warm-up build of the coarse grid (so numba 
 is excluded); the cache size is that of the files cached_table writes (the netCDF file and the raw copies),
 saved to a temporary directory. Prints one JSON line. Not a pass/fail test: machines here are shared.
 
+``--lookup`` times only the lookups, on the cached default table (no build): the uncached lookup and the
+choking limit as above, and the cached lookup of an integrator (``new_corner_cache``; the state moves by a
+1-ms step of fig3's flight, so the cell repeats), for comparisons between trees
+(``benchmarks/compare_trees.py REV benchmarks/bench_forces.py --lookup --script-from current``).
+
 ``--choke-fill`` instead compares the ways of filling the choked nodes (ahv.table.build ``FILL_*``) on a
 table with the default grid's steps over M 4.6-7.4, 20-30 km: RMS and max error of each output (in % of
 its scale, as tests/test_table.py) on 4000 states within 0.1 of the choking limit, of which those below
 it are compared, and the error of the interpolated limit.
 
     .venv/bin/python benchmarks/bench_forces.py [N]
+    .venv/bin/python benchmarks/bench_forces.py --lookup
     .venv/bin/python benchmarks/bench_forces.py --choke-fill
 """
 
@@ -111,6 +117,22 @@ def _lookup(n, start, step, nn, data, choke):
 
 
 @numba.njit
+def _lookup_cached(n, start, step, nn, data, choke, cache):
+    acc = 0.0
+    bad = 0
+    for i in range(n):  # a 1-ms step of a climb at M 8: the state moves slowly, the cell mostly repeats
+        s = (i % 100_000) * 1e-3
+        h, v = 26_000.0 + 60.0 * s, 2_400.0 + 0.5 * s
+        alpha, eta_f, eta_a = (3.0 + 0.01 * s) * DEG, 4.0 + 0.02 * s, 2.0 + 0.01 * s
+        delta_e, phi = (10.0 + 0.02 * s) * DEG, 0.25 + 0.001 * s
+        r = table_lookup_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, start, step, nn, data, choke,
+                                POLICY_ERROR, cache)  # fmt: skip
+        acc += r[0] + r[3]
+        bad += r[6] != 0
+    return acc, bad
+
+
+@numba.njit
 def _choke_lookup(n, start, step, nn, choke):
     acc = 0.0
     bad = 0
@@ -195,6 +217,27 @@ def main(n: int = 200_000) -> dict:
     return out
 
 
+def lookup_only(n: int = 200_000) -> dict:
+    """The lookup costs on the cached default table (module docstring, ``--lookup``)."""
+    from ahv.table import cached_table, new_corner_cache
+
+    table = cached_table(ForceModel(), progress=False)
+    start, step, nn, data, choke = table.kernel_arrays
+    lookup_ns, (_, bad_lookup) = _best_ns(_lookup, n, start, step, nn, data, choke, repeat=5)
+    cached_ns, (_, bad_cached) = _best_ns(_lookup_cached, n, start, step, nn, data, choke, new_corner_cache(),
+                                          repeat=5)  # fmt: skip
+    choke_ns, (_, bad_choke) = _best_ns(_choke_lookup, n, start, step, nn, choke, repeat=5)
+    out = {
+        "n_calls": n,
+        "lookup_ns_per_call": round(lookup_ns, 1),
+        "cached_lookup_ns_per_call": round(cached_ns, 1),
+        "choke_lookup_ns_per_call": round(choke_ns, 1),
+        "non_ok_calls": int(bad_lookup + bad_cached + bad_choke),
+    }
+    print(json.dumps(out))
+    return out
+
+
 CHOKE_BOX = {
     "altitude_m": (20e3, 30e3),
     "mach": (4.6, 7.4),
@@ -264,5 +307,7 @@ OUTPUTS = ["lift", "drag", "moment", "thrust", "N_f", "N_a"]
 if __name__ == "__main__":
     if "--choke-fill" in sys.argv[1:]:
         choke_fill()
+    elif "--lookup" in sys.argv[1:]:
+        lookup_only()
     else:
         main(int(sys.argv[1]) if len(sys.argv) > 1 else 200_000)
