@@ -474,6 +474,17 @@ def test_lqr_without_h_in_the_design_leaves_one_real_unstable_root(mach, altitud
             assert -0.002 < slowest < -0.001
 
 
+def test_a_tighter_lqr_design_saturates_the_elevator_and_diverges():
+    """Why the Bryson weights are not tighter (docs/controller.md): alpha error 0.1 deg and delta_e 5 deg
+    instead of 1 and 10 deg. On fig3 (direct forces) the unclipped elevator law asks for hundreds of degrees,
+    the elevator sits on its limit and the run leaves the divergence bounds (measured 2026-12-25: 1.3 s on
+    the limit, diverged at 4.2 s; on the table it leaves the force envelope's eta_a axis at 1.7 s)."""
+    r = simulate(short("fig3", 10.0), controller=LQRConfig(alpha_error_deg=0.1, delta_e_deg=5.0))
+    assert r.status == "diverged", r.message
+    assert compute_metrics(r)["delta_e_saturation_time_s"] > 1.0
+    assert np.max(np.abs(r["delta_e_unsat"])) > 100.0 * DEG
+
+
 # --- the plant for python-control ---------------------------------------------------------------------------
 @pytest.mark.parametrize("kind", ["rigid", "strong"])
 def test_to_nlsys_linearises_like_ahv(kind):
