@@ -22,7 +22,7 @@ from ahv.forces.model import ForceModel
 from ahv.sim.metrics import compute_metrics
 from ahv.sim.scenario import Scenario, load_scenario
 from ahv.sim.simulate import simulate
-from ahv.table import cached_table
+from ahv.table import ForceTable, cached_table
 from ahv.units import DEG
 
 MODEL = ForceModel()
@@ -52,12 +52,23 @@ def _max_diff(a, b, channel):
     return float(np.max(np.abs(a.channels[channel] - b.channels[channel])))
 
 
+VISITED = {"h": (1e-3, "km"), "alpha": (1.0 / DEG, "deg"), "eta_f": (1.0, ""), "eta_a": (1.0, ""),
+           "delta_e": (1.0 / DEG, "deg"), "phi": (1.0, "")}  # fmt: skip
+"""Channels whose range a direct run prints (scale to the unit, unit): what the table's box must cover."""
+
+
 def _agreement(tab, direct, label):
     """(max |dV| [m/s], max |dalpha| [deg]) of a table run against its direct twin, printed (``pytest -s``:
-    the numbers docs/force-table.md quotes)."""
+    the numbers docs/force-table.md quotes), with the range of each :data:`VISITED` channel in the direct
+    run (docs/force-table.md, "Why this box")."""
     assert tab.status == "ok" and direct.status == "ok", (tab.message, direct.message)
     dv, da = _max_diff(tab, direct, "V"), _max_diff(tab, direct, "alpha") / DEG
     print(f"\n{label}: max |dV| = {dv:.3f} m/s, max |dalpha| = {da:.4f} deg")
+    ranges = []
+    for name, (scale, unit) in VISITED.items():
+        x = direct.channels[name] * scale
+        ranges.append(f"{name} {x.min():.2f}..{x.max():.2f}{' ' + unit if unit else ''}")
+    print("  direct run visits " + ", ".join(ranges))
     return dv, da
 
 
@@ -237,6 +248,32 @@ def test_closed_loop_on_the_table_follows_the_direct_forces(table, name, fields)
     tab, direct = simulate(s, table=table), simulate(s.model_copy(update={"force_source": "direct"}))
     dv, da = _agreement(tab, direct, f"{name} {fields}")
     assert dv < 1.0 and da < 0.05
+
+
+def test_ptsmc_plus_from_m9_22km_flies_beyond_the_eta_nodes_on_the_table(table):
+    """envelope-sweep-plus at M 9 / 22 km: on the direct forces the beams swing below the default grid's
+    first eta nodes (-5, -8) during the first seconds; the table's half step of linear extrapolation
+    (``valid_range``: -7.5, -11) holds the same run to the end. Without it (the same table with
+    ``eta_extrapolation=0``) the run leaves the table at 1.63 s, eta_f = -5.0087, as it did before. ``pytest
+    -s`` prints the lowest eta of both runs and the stop (docs/force-table.md, "Beyond the eta axes")."""
+    s = changed("fig3-plus", flight={"mach": 9.0, "altitude_m": 22_000.0})
+    tab, direct = simulate(s, table=table), simulate(s.model_copy(update={"force_source": "direct"}))
+    assert tab.status == "ok" and direct.status == "ok", (tab.message, direct.message)
+    low = {n: (float(direct.channels[n].min()), float(tab.channels[n].min())) for n in ("eta_f", "eta_a")}
+    print(
+        f"\nptsmc_plus from M 9 / 22 km: lowest eta_f {low['eta_f'][0]:.2f} (direct) / {low['eta_f'][1]:.2f} "
+        f"(table), eta_a {low['eta_a'][0]:.2f} / {low['eta_a'][1]:.2f}"
+    )
+    for name, node in (("eta_f", -5.0), ("eta_a", -8.0)):
+        assert low[name][0] < node  # beyond the first node on the direct forces
+        assert table.valid_range(name)[0] < min(low[name])  # inside the accepted range on both
+    t = table
+    plain = ForceTable(t.grid, t.data, t.status, t.attrs, choke=t.choke, eta_extrapolation=0.0)
+    stopped = simulate(s, table=plain)
+    stop = stopped.info["envelope_exit"]
+    print(f"  without the extrapolation: {stopped.status} at {stop['t_s']:.2f} s, eta_f {stop['value']:.4f}")
+    assert stopped.status == "envelope" and stop["variable"] == "eta_f" and stop["valid_range"][0] == -5.0
+    assert 1.5 < stop["t_s"] < 1.8 and -5.01 < stop["value"] < -5.0
 
 
 # --- envelope exits that say what left which range ------------------------------------------------------
