@@ -326,6 +326,30 @@ def test_choke_lookup_between_nodes(near_choke):
     assert worst <= PHI_CHOKE_TOL
 
 
+def test_choke_lookup_over_the_whole_default_grid():
+    """Over the whole default (h, M, alpha, eta_f) box the interpolated limit's worst error lies at the high
+    Mach numbers, where Phi_choke (~1.7-1.9) is far above the phi axis and never decides a lookup
+    (docs/force-table.md). The limit is stored at the first four axes' nodes only, so the table is built
+    with two nodes on the other three."""
+    g = GRIDS["default"]
+    table = build_table(MODEL, TableGrid(g.start, g.stop, g.n[:4] + (2, 2, 2)), progress=False)
+    rng = np.random.default_rng(20261225)
+    worst, where = 0.0, None
+    for _ in range(20_000):
+        c = [rng.uniform(g.start[k], g.stop[k]) for k in range(4)]
+        h, v, alpha, eta_f = _state(np.array([*c, 0.0, 0.0, 0.0]))[:4]
+        direct = MODEL.phi_choke(h, v, alpha, eta_f)
+        error = abs(table.phi_choke(h, v, alpha, eta_f) - direct)
+        if error > worst:
+            worst, where = error, (*c, direct)
+    print(
+        f"\nPhi_choke interpolated vs direct over the default grid, 20000 states: max |error| {worst:.4f} at "
+        f"h {where[0] / 1000:.1f} km, M {where[1]:.2f}, alpha {where[2]:.2f} deg, eta_f {where[3]:.2f} "
+        f"(Phi_choke {where[4]:.2f})"
+    )
+    assert PHI_CHOKE_TOL < worst < 0.01 and where[1] > 10.0 and where[4] > 1.5
+
+
 def test_choked_nodes_continue_the_force_function(coarse):
     """A choked node holds F(Phi_lim) + (phi - Phi_lim) (F(Phi_lim) - F(Phi_lim - dphi)) / dphi: the force
     just below the node's limit, continued along the secant over one phi step (docs/force-table.md), with
