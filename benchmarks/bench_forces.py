@@ -13,7 +13,10 @@ saved to a temporary directory. Prints one JSON line. Not a pass/fail test: mach
 ``--choke-fill`` instead compares the ways of filling the choked nodes (ahv.table.build ``FILL_*``) on a
 table with the default grid's steps over M 4.6-7.4, 20-30 km: RMS and max error of each output (in % of
 its scale, as tests/test_table.py) on 4000 states within 0.1 of the choking limit, of which those below
-it are compared, and the error of the interpolated limit.
+it are compared (``fills``: ``finite_below_limit``, ``rms_percent``, ``max_percent``,
+``rms_percent_within_0.02``), the same errors on 2000 states at least 0.1 below the limit with the chosen
+fill (``rms_percent_far_below_limit``, in the scales of the first sample), and the error of the interpolated
+limit (``phi_choke_max_abs_error``).
 
     .venv/bin/python benchmarks/bench_forces.py [N]
     .venv/bin/python benchmarks/bench_forces.py --choke-fill
@@ -251,6 +254,21 @@ def choke_fill(n: int = 4000) -> dict:
             if near.any()
             else None,
         }
+    # for comparison: states of the same box at least 0.1 below the limit, on the chosen fill's table
+    far = []
+    while len(far) < n // 2:
+        c = [rng.uniform(*CHOKE_BOX[a]) for a in AXIS_NAMES[:6]]
+        h, v = c[0], c[1] * us1976_kernel(c[0])[3]
+        limit, st = choking_limit_kernel(h, v, c[2] * DEG, c[3], model.params)
+        if st == 0 and limit - 0.1 > 0.0:
+            far.append((h, v, c[2] * DEG, c[3], c[4], c[5] * DEG, rng.uniform(0.0, min(limit - 0.1, 0.6))))
+    far_direct = np.array([forces_kernel(*s, model.params, no_diag) for s in far])
+    secant = table_build._build(model, grid, False, "bench", table_build.FILL_LIMIT_SECANT)
+    far_table = np.array([table_lookup_kernel(*s, *secant.kernel_arrays, POLICY_ERROR) for s in far])
+    ok = (far_direct[:, 6] == 0) & (far_table[:, 6] == 0)
+    err = (far_table[ok, :6] - far_direct[ok, :6]) / scale * 100.0
+    out["far_below_states"] = int(ok.sum())
+    out["rms_percent_far_below_limit"] = [round(float(x), 3) for x in np.sqrt((err**2).mean(axis=0))]
     start, step, nn, _, choke = arrays
     limits = np.array([choke_lookup_kernel(*s[:4], start, step, nn, choke, POLICY_ERROR)[0] for s in states])
     out["phi_choke_max_abs_error"] = round(float(np.abs(limits - states[:, 7]).max()), 5)
