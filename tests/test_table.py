@@ -115,7 +115,8 @@ Multilinear interpolation errs by at most step^2 / 8 max|f''| per axis: along Ma
 second difference is <= 0.036 there (0.509, 0.715, 0.957 at M 6, 7, 8 and 26 km), 0.0045; along altitude
 (step 6 km, nodes on the US-1976 layer boundaries 20 and 32 km) <= 0.002 (0.591, 0.608, 0.624 at 20, 26,
 32 km), 0.0003; alpha (step 0.5 deg) and eta_f (step 5) < 0.0002 each: 0.005 in all, rounded up. (Over the
-whole grid the worst is 0.008, at M 10.5, where Phi_choke ~ 1.7 lies far above the phi axis.)"""
+whole grid the worst is 0.0076, at M 10.6, where Phi_choke ~ 1.9 lies far above the phi axis:
+test_choke_lookup_over_the_whole_default_grid.)"""
 
 
 @pytest.fixture(scope="module")
