@@ -107,20 +107,20 @@ def _design_four_direct(n, p):
 
 
 @numba.njit
-def _lookup(n, start, step, nn, data, choke):
+def _lookup(n, tab):
     acc = 0.0
     bad = 0
     for i in range(n):
         h, v, alpha, eta_f, eta_a, delta_e, phi = _state(i)
         state = (h, v, alpha, eta_f, eta_a, delta_e, phi)
-        r = table_lookup_kernel(*state, start, step, nn, data, choke, POLICY_ERROR)
+        r = table_lookup_kernel(*state, tab, POLICY_ERROR)
         acc += r[0] + r[3]
         bad += r[6] != 0
     return acc, bad
 
 
 @numba.njit
-def _lookup_cached(n, start, step, nn, data, choke, cache):
+def _lookup_cached(n, tab, cache):
     acc = 0.0
     bad = 0
     for i in range(n):  # a 1-ms step of a climb at M 8: the state moves slowly, the cell mostly repeats
@@ -128,20 +128,19 @@ def _lookup_cached(n, start, step, nn, data, choke, cache):
         h, v = 26_000.0 + 60.0 * s, 2_400.0 + 0.5 * s
         alpha, eta_f, eta_a = (3.0 + 0.01 * s) * DEG, 4.0 + 0.02 * s, 2.0 + 0.01 * s
         delta_e, phi = (10.0 + 0.02 * s) * DEG, 0.25 + 0.001 * s
-        r = table_lookup_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, start, step, nn, data, choke,
-                                POLICY_ERROR, cache)  # fmt: skip
+        r = table_lookup_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, tab, POLICY_ERROR, cache)
         acc += r[0] + r[3]
         bad += r[6] != 0
     return acc, bad
 
 
 @numba.njit
-def _choke_lookup(n, start, step, nn, choke):
+def _choke_lookup(n, tab):
     acc = 0.0
     bad = 0
     for i in range(n):
         h, v, alpha, eta_f, _, _, _ = _state(i)
-        r = choke_lookup_kernel(h, v, alpha, eta_f, start, step, nn, choke, POLICY_ERROR)
+        r = choke_lookup_kernel(h, v, alpha, eta_f, tab, POLICY_ERROR)
         acc += r[0]
         bad += r[1] != 0
     return acc, bad
@@ -176,9 +175,8 @@ def main(n: int = 200_000) -> dict:
     direct_ns, (_, bad_direct) = _best_ns(_direct, n, model.params)
     design_ns, (_, bad_design) = _best_ns(_design, n, model.params)
     four_ns, _ = _best_ns(_design_four_direct, n // 4, model.params)
-    lookup_ns, (_, bad_lookup) = _best_ns(_lookup, n, *table.kernel_arrays)
-    start, step, nn, _, choke = table.kernel_arrays
-    choke_ns, (_, bad_choke) = _best_ns(_choke_lookup, n, start, step, nn, choke)
+    lookup_ns, (_, bad_lookup) = _best_ns(_lookup, n, table.kernel_arrays)
+    choke_ns, (_, bad_choke) = _best_ns(_choke_lookup, n, table.kernel_arrays)
     with tempfile.TemporaryDirectory() as tmp:
         from ahv.table.cache import _save_fast
 
@@ -225,11 +223,10 @@ def lookup_only(n: int = 200_000) -> dict:
     from ahv.table import cached_table, new_corner_cache
 
     table = cached_table(ForceModel(), progress=False)
-    start, step, nn, data, choke = table.kernel_arrays
-    lookup_ns, (_, bad_lookup) = _best_ns(_lookup, n, start, step, nn, data, choke, repeat=5)
-    cached_ns, (_, bad_cached) = _best_ns(_lookup_cached, n, start, step, nn, data, choke, new_corner_cache(),
-                                          repeat=5)  # fmt: skip
-    choke_ns, (_, bad_choke) = _best_ns(_choke_lookup, n, start, step, nn, choke, repeat=5)
+    tab = table.kernel_arrays
+    lookup_ns, (_, bad_lookup) = _best_ns(_lookup, n, tab, repeat=5)
+    cached_ns, (_, bad_cached) = _best_ns(_lookup_cached, n, tab, new_corner_cache(), repeat=5)
+    choke_ns, (_, bad_choke) = _best_ns(_choke_lookup, n, tab, repeat=5)
     out = {
         "n_calls": n,
         "lookup_ns_per_call": round(lookup_ns, 1),
@@ -285,7 +282,7 @@ def choke_fill(n: int = 4000) -> dict:
     for name, fill in fills.items():
         table = table_build._build(model, grid, False, "bench", fill)
         arrays = table.kernel_arrays
-        looked_up = np.array([table_lookup_kernel(*s[:7], *arrays, POLICY_ERROR) for s in states])
+        looked_up = np.array([table_lookup_kernel(*s[:7], arrays, POLICY_ERROR) for s in states])
         ok = below & (looked_up[:, 6] == 0)
         err = (looked_up[ok, :6] - direct[ok, :6]) / scale * 100.0
         near = (states[ok, 6] - states[ok, 7]) > -0.02
@@ -307,13 +304,12 @@ def choke_fill(n: int = 4000) -> dict:
             far.append((h, v, c[2] * DEG, c[3], c[4], c[5] * DEG, rng.uniform(0.0, min(limit - 0.1, 0.6))))
     far_direct = np.array([forces_kernel(*s, model.params, no_diag) for s in far])
     secant = table_build._build(model, grid, False, "bench", table_build.FILL_LIMIT_SECANT)
-    far_table = np.array([table_lookup_kernel(*s, *secant.kernel_arrays, POLICY_ERROR) for s in far])
+    far_table = np.array([table_lookup_kernel(*s, secant.kernel_arrays, POLICY_ERROR) for s in far])
     ok = (far_direct[:, 6] == 0) & (far_table[:, 6] == 0)
     err = (far_table[ok, :6] - far_direct[ok, :6]) / scale * 100.0
     out["far_below_states"] = int(ok.sum())
     out["rms_percent_far_below_limit"] = [round(float(x), 3) for x in np.sqrt((err**2).mean(axis=0))]
-    start, step, nn, _, choke = arrays
-    limits = np.array([choke_lookup_kernel(*s[:4], start, step, nn, choke, POLICY_ERROR)[0] for s in states])
+    limits = np.array([choke_lookup_kernel(*s[:4], arrays, POLICY_ERROR)[0] for s in states])
     out["phi_choke_max_abs_error"] = round(float(np.abs(limits - states[:, 7]).max()), 5)
     print(json.dumps(out))
     return out

@@ -31,7 +31,7 @@ from ahv.control.ptsmc import KIND, PaperController
 from ahv.dynamics import DynamicModel
 from ahv.dynamics.actuators import ActuatorParams
 from ahv.forces.model import ForceModel
-from ahv.sim.closed_loop import N_Z, _derivative
+from ahv.sim.closed_loop import N_DIST, N_Z, _derivative
 from ahv.sim.scenario import load_scenario
 from ahv.sim.simulate import simulate
 from ahv.table import cached_table
@@ -62,7 +62,7 @@ def solve_ivp_rate(scenario, segment_s: float = 2.0) -> float:
         z[i] = r0[name][0]
     z[9], z[11] = trim["delta_e_deg"] * DEG, trim["phi"]
     cdot, cmd, diag = np.zeros(c.size), np.zeros(2), np.zeros(len(ctrl.channels))
-    dist = np.zeros(7)
+    dist = np.zeros(N_DIST)
     r = np.zeros(N_R)
     r[R.V], r[R.ALPHA] = trim["velocity_m_s"] + 50.0, (trim["alpha_deg"] + 1.0) * DEG
     y = np.full(N_Y, np.nan)
@@ -75,19 +75,17 @@ def solve_ivp_rate(scenario, segment_s: float = 2.0) -> float:
         return y
 
     # warm: the Python-called specialisations of both kernels compile (or load) outside the timing
-    controller_step(KIND, 0.0, measure(z), r, True, cp, c.copy(), cdot, cmd, diag, fm.params, design.dp,
-                    *design.tab, work)  # fmt: skip
-    _derivative(2, z, cmd.copy(), 0.0, fm.params, plant.dp, ap, dist, *plant.tab, np.empty(N_Z), np.empty(2))
+    controller_step(KIND, 0.0, measure(z), r, True, cp, c.copy(), cdot, cmd, diag, design.arrays, work)
+    _derivative(plant.arrays, z, cmd.copy(), 0.0, ap, dist, np.empty(N_Z), np.empty(2))
     t0 = time.perf_counter()
     for k in range(int(segment_s / dt)):
-        controller_step(KIND, k * dt, measure(z), r, k == 0, cp, c, cdot, cmd, diag, fm.params, design.dp,
-                        *design.tab, work)  # fmt: skip
+        controller_step(KIND, k * dt, measure(z), r, k == 0, cp, c, cdot, cmd, diag, design.arrays, work)
         c += dt * cdot
         held = cmd.copy()
 
         def f(t, y, held=held):
             dy = np.empty(N_Z)
-            _derivative(2, y, held, t, fm.params, plant.dp, ap, dist, *plant.tab, dy, np.empty(2))
+            _derivative(plant.arrays, y, held, t, ap, dist, dy, np.empty(2))
             return dy
 
         z = solve_ivp(f, (k * dt, (k + 1) * dt), z, method="RK45", rtol=1e-8, atol=1e-10).y[:, -1]

@@ -24,7 +24,7 @@ from ahv.table import ForceTable, GRIDS, table_lookup_kernel
 grid = GRIDS["coarse"]
 table = ForceTable(grid, np.ones((grid.n_nodes, 6)))  # synthetic data: nothing else is compiled first
 v = 8.0 * 299.0
-out = table_lookup_kernel(26_000.0, v, 0.05, 1.0, 1.0, 0.1, 0.2, *table.kernel_arrays, 0)
+out = table_lookup_kernel(26_000.0, v, 0.05, 1.0, 1.0, 0.1, 0.2, table.kernel_arrays, 0)
 assert out[6] == 0 and 0.9 < out[0] < 1.1, out  # ones, Mach-scaled weights (ahv.table.kernels.mach_weights)
 import pytest
 

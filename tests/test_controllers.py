@@ -90,7 +90,7 @@ class WrappedPaperController:
             yv[i] = y[name]
         rv = np.array([r[name] for name in COMMANDS])
         st = controller_step(PTSMC, t, yv, rv, self.first, self.cp, self.c, self.cdot, self.cmd, self.diag,
-                             self.design.fp, self.design.dp, *self.design.tab, np.empty((4, 4)))  # fmt: skip
+                             self.design.arrays, np.empty((4, 4)))  # fmt: skip
         assert st == 0
         self.first = False
         return self.cmd[0], self.cmd[1]

@@ -101,12 +101,12 @@ def test_strong_rhs_satisfies_paper_eq_2_as_printed(psi_sign):
 
 def test_strong_without_inertial_coupling_reduces_to_weak():
     strong = DynamicModel("strong")
-    for k in (DP.LAMBDA_F, DP.LAMBDA_A, DP.PSI_F, DP.PSI_A):
-        strong.dp[k] = 0.0
+    uncoupled = strong.with_parameters({k: 0.0 for k in (DP.LAMBDA_F, DP.LAMBDA_A, DP.PSI_F, DP.PSI_A)})
+    assert strong.dp[DP.LAMBDA_F] != 0.0  # the original is unchanged
     x = X.copy()
     x[S.ETA_F] = x[S.ETA_A] = 0.0  # the eta^2 inertia and Lambda terms vanish too
     weak = DynamicModel("weak", options=DynamicsOptions(v_centripetal=True))
-    np.testing.assert_allclose(strong.rhs(x, U), weak.rhs(x, U), rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(uncoupled.rhs(x, U), weak.rhs(x, U), rtol=1e-10, atol=1e-12)
 
 
 def test_rhs_errors_are_named():
@@ -173,9 +173,9 @@ def test_design_forces_are_four_evaluations_at_eta_zero():
         x[S.ALPHA] = rng.uniform(-1.0, 5.0) * D2R
         x[S.Q] = rng.uniform(-0.05, 0.05)
         de, phi = rng.uniform(-15.0, 15.0) * D2R, rng.uniform(0.05, 0.5)
-        assert design_forces_at(x, de, phi, design.force_model.params, design.dp, *design.tab, out) == 0
+        assert design_forces_at(x, de, phi, design.arrays, out) == 0
         xr = x.copy()
         xr[S.ETA_F :] = 0.0
         for k, u in enumerate(((de, phi), (0.0, phi), (de, 0.0), (0.0, 0.0))):
-            ref = forces_at(xr, np.array(u), design.force_model.params, design.dp, *design.tab, np.empty(0))
+            ref = forces_at(xr, np.array(u), design.arrays, np.empty(0))
             np.testing.assert_allclose(out[k], ref[:4], rtol=1e-12)

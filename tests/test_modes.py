@@ -201,16 +201,16 @@ def test_strong_with_zero_coupling_is_weak():
     (I_y + eta_f^2 + eta_a^2, ~1e-5 I_y): compensating I_y makes the match exact."""
     weak = DynamicModel("weak", options=DynamicsOptions(v_centripetal=True))
     op = trim(weak, MACH, ALT)
-    strong = DynamicModel("strong")
-    for k in (DP.LAMBDA_F, DP.LAMBDA_A, DP.PSI_F, DP.PSI_A):
-        strong.dp[k] = 0.0
+    strong = DynamicModel("strong").with_parameters(
+        {k: 0.0 for k in (DP.LAMBDA_F, DP.LAMBDA_A, DP.PSI_F, DP.PSI_A)}
+    )
     op_s = trim(strong, MACH, ALT)
     np.testing.assert_allclose(op_s.x, op.x, rtol=1e-7, atol=1e-10)
     np.testing.assert_allclose(op_s.u, op.u, rtol=1e-7)
     e_weak = linearize(weak, op).eigenvalues()
     e_strong = linearize(strong, op).eigenvalues()
     rel = np.max(np.abs(e_strong - e_weak) / np.abs(e_weak))
-    strong.dp[DP.IY] -= op.x[5] ** 2 + op.x[7] ** 2
+    strong = strong.with_parameters({DP.IY: strong.dp[DP.IY] - (op.x[5] ** 2 + op.x[7] ** 2)})
     e_comp = linearize(strong, op).eigenvalues()
     rel_comp = np.max(np.abs(e_comp - e_weak) / np.abs(e_weak))
     print(f"\nstrong(lambda=psi=0) vs weak(v_centripetal): max rel. eigenvalue difference {rel:.2e}, "

@@ -11,6 +11,7 @@ from pydantic import ValidationError
 
 from ahv.control.ptsmc import PTSMCConfig
 from ahv.errors import ConfigError
+from ahv.sim.commands import RAMP, STEP, command_at
 from ahv.sim.scenario import (
     GAIN_RANGES,
     Commands,
@@ -137,13 +138,17 @@ def test_command_segments_add_steps_and_ramps():
     t = np.array([0.0, 0.999, 1.0, 2.0, 3.0, 4.0, 50.0])
     np.testing.assert_allclose(c.velocity_offset_m_s(t), [0, 0, 10, 10, 0, -10, -10], atol=1e-12)
     np.testing.assert_allclose(c.alpha_offset_rad(5.0), 1.0 * DEG, rtol=1e-14)
-    table = c.segment_table("velocity")
-    assert table.shape == (2, 3)
-    np.testing.assert_array_equal(table[0], [1.0, 1.0, 10.0])
-    assert c.segment_table("alpha")[0, 2] == pytest.approx(2.0 * DEG)
-    assert Commands().segment_table("alpha").shape == (0, 3)
+    # the one encoding the kernel evaluates too (ahv.sim.commands): rows (kind, t0, t1, delta), SI
+    table = c.profile("velocity")
+    assert table.shape == (2, 4)
+    np.testing.assert_array_equal(table[0], [STEP, 1.0, 1.0, 10.0])
+    np.testing.assert_array_equal(table[1], [RAMP, 2.0, 4.0, -20.0])
+    assert c.profile("alpha")[0, 3] == pytest.approx(2.0 * DEG)
+    assert Commands().profile("alpha").shape == (0, 4)
     with pytest.raises(ConfigError, match="channel"):
-        c.segment_table("q")
+        c.profile("q")
+    # value and rate from the kernel: the ramp's rate is its slope
+    assert command_at(3.0, 100.0, table) == (100.0, -10.0)
 
 
 def test_toml_round_trip_with_ramps_gains_and_options():

@@ -12,7 +12,7 @@ from scipy.integrate import solve_ivp
 from ahv.analysis.trim import trim
 from ahv.dynamics import DynamicModel
 from ahv.dynamics.actuators import ActuatorParams
-from ahv.sim.closed_loop import N_Z, _derivative, rk4_step
+from ahv.sim.closed_loop import N_DIST, N_Z, _derivative, new_scratch, rk4_step
 from ahv.sim.metrics import compute_metrics
 from ahv.sim.scenario import InitialOffset, Plant, load_scenario
 from ahv.sim.simulate import simulate
@@ -105,20 +105,19 @@ def test_rk4_matches_dop853_on_a_smooth_segment():
     z0[:9] = op.x
     z0[9], z0[11] = op.u
     cmd = np.array([op.u[0] + 0.5 * DEG, op.u[1] + 0.02])  # small steps: no rate or position limit active
-    dist = np.zeros(7)
-    args = (dyn.fp, dyn.dp, ap, dist, *dyn.tab)
+    dist = np.zeros(N_DIST)
 
     def f(t, z):
         dz = np.empty(N_Z)
-        assert _derivative(2, z, cmd, t, *args, dz, np.empty(2)) == 0
+        assert _derivative(dyn.arrays, z, cmd, t, ap, dist, dz, np.empty(2)) == 0
         return dz
 
     ref = solve_ivp(f, (0.0, 2.0), z0, method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
     z = z0.copy()
-    work = [np.empty(N_Z) for _ in range(3)] + [np.empty(2)]
+    scratch = new_scratch()
     dt = 1e-3
     for k in range(2000):
-        assert rk4_step(2, z, cmd, k * dt, dt, *args, *work) == 0
+        assert rk4_step(dyn.arrays, z, cmd, k * dt, dt, ap, dist, scratch) == 0
     expected = ref.sol(2.0)
     scale = np.maximum(np.abs(expected), [1, DEG, DEG, 1, DEG, 1e-2, 1e-1, 1e-2, 1e-1, DEG, DEG, 1e-2, 1e-2])
     assert np.max(np.abs(z - expected) / scale) < 1e-6
@@ -201,7 +200,7 @@ def test_plant_trim_is_computed_once_per_force_model_and_condition(monkeypatch):
     """Campaign workers (and repeated simulate() calls without a force model) reuse the deterministic plant
     trim; a force model of other content (vehicle, calibration, options), another condition or other
     elevator limits trims again."""
-    import ahv.sim.simulate as sim_mod
+    import ahv.sim.engine as sim_mod
     from ahv.forces.model import ForceModel, ForceOptions
 
     calls = []
@@ -259,7 +258,7 @@ def test_a_first_run_says_that_numba_is_compiling(monkeypatch, capsys):
     import time
     import types
 
-    import ahv.sim.simulate as sim_mod
+    import ahv.sim.engine as sim_mod
 
     monkeypatch.setattr(sim_mod, "run_steps", types.SimpleNamespace(overloads={}))  # not compiled yet
     with sim_mod._compile_notice(True, delay_s=0.0):

@@ -7,6 +7,7 @@ import numba
 import numpy as np
 import pytest
 from scipy.integrate import quad
+from scipy.optimize import brentq
 
 from ahv.errors import EnvelopeError
 from ahv.forces import structure as st
@@ -57,7 +58,9 @@ def _mp_mode():
 
 def test_kernels_against_mpmath():
     beta, sigma, shape = _mp_mode()
-    assert BETA1 == pytest.approx(float(beta), rel=1e-15)
+    assert BETA1 == float(beta)  # the literal is the double nearest the root
+    brent = brentq(st.cantilever_characteristic, 1.5, 2.5, xtol=1e-15, rtol=4.0 * np.finfo(float).eps)
+    assert BETA1 == brent  # and what scipy's brentq finds (how it was computed)
     assert SIGMA1 == pytest.approx(float(sigma), rel=1e-14)
     kernels = [st.mode_shape, st.mode_slope, st.mode_curvature, st.mode_shear]
     for xi in (0.1, 0.37, 0.5, 0.8, 1.0):

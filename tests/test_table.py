@@ -141,7 +141,7 @@ def _state(coords: np.ndarray) -> tuple[float, ...]:
 
 
 def _kernel(table: ForceTable, coords: np.ndarray, policy: int = POLICY_ERROR) -> tuple:
-    return table_lookup_kernel(*_state(coords), *table.kernel_arrays, policy)
+    return table_lookup_kernel(*_state(coords), table.kernel_arrays, policy)
 
 
 def _random_coords(rng: np.random.Generator, box: dict, n: int) -> np.ndarray:
@@ -236,8 +236,8 @@ def test_cell_bounds_of_the_choking_limit_decide_as_the_interpolated_limit(near_
         assert bound == (-np.inf if np.isnan(corners).any() else corners.min())
     states = _states_near_the_limit(np.random.default_rng(6), 1000)
     for s in states:
-        fast = table_lookup_kernel(*s[:7], start, step, n, data, with_bounds, POLICY_ERROR)
-        plain = table_lookup_kernel(*s[:7], start, step, n, data, table.choke, POLICY_ERROR)
+        fast = table_lookup_kernel(*s[:7], table.kernel_arrays, POLICY_ERROR)
+        plain = table_lookup_kernel(*s[:7], table.kernel_arrays._replace(choke=table.choke), POLICY_ERROR)
         assert fast[6] == plain[6]
         np.testing.assert_array_equal(fast[:6], plain[:6])
 
@@ -252,7 +252,7 @@ def test_table_near_the_choking_limit(near_choke):
     margin = states[:, 6] - states[:, 7]  # phi - Phi_choke (direct)
     no_diag = np.empty(0)
     direct = np.array([forces_kernel(*s[:7], MODEL.params, no_diag) for s in states])
-    looked_up = np.array([table_lookup_kernel(*s[:7], *table.kernel_arrays, POLICY_ERROR) for s in states])
+    looked_up = np.array([table_lookup_kernel(*s[:7], table.kernel_arrays, POLICY_ERROR) for s in states])
     assert np.array_equal(direct[:, 6] == CHOKED, margin > 0.0)  # the direct model chokes above its limit
     straddle = sum(_straddles(table, s) for s in states[margin < 0.0])
     below = margin < -PHI_CHOKE_TOL
@@ -295,9 +295,7 @@ def test_build_stores_phi_choke_equal_to_the_direct_limit_at_the_nodes(coarse):
         c = _node_coords(g, node, 4)
         h, v, alpha, eta_f = _state(np.concatenate([c, [0.0, 0.0, 0.0]]))[:4]
         direct, st = choking_limit_kernel(h, v, alpha, eta_f, MODEL.params)
-        looked_up, st_t = choke_lookup_kernel(
-            h, v, alpha, eta_f, coarse.start, coarse.step, coarse.n, coarse.choke
-        )
+        looked_up, st_t = choke_lookup_kernel(h, v, alpha, eta_f, coarse.kernel_arrays)
         if st != OK:
             assert math.isnan(coarse.choke[node]) and st_t == NO_SOLUTION
             continue
@@ -389,7 +387,7 @@ def test_phi_choke_errors(coarse):
     c[1] += 0.5 * coarse.grid.step[1]  # a cell with it as a corner of non-zero weight
     with pytest.raises(EnvelopeError, match=r"\(no value at 1 of its 16 corners"):
         table.phi_choke(*_state(np.concatenate([c, [0.0, 0.0, 0.0]]))[:4])
-    assert choke_lookup_kernel(*state[:4], table.start, table.step, table.n, table.choke)[1] == NO_SOLUTION
+    assert choke_lookup_kernel(*state[:4], table.kernel_arrays)[1] == NO_SOLUTION
     with pytest.raises(ConfigError, match="negative"):
         ForceTable(coarse.grid, coarse.data, coarse.status, coarse.attrs, choke=-coarse.choke)
     with pytest.raises(ConfigError, match="choke has shape"):
@@ -832,7 +830,7 @@ def test_schema_1_file_loads_with_a_warning_and_chokes_as_before(coarse, tmp_pat
     assert _kernel(coarse, coords)[6] == OK
     with pytest.raises(ThermalChokingError, match="stores no choking limit"):
         table.lookup(*_state(coords))
-    choke_kernel = choke_lookup_kernel(*_state(coords)[:4], table.start, table.step, table.n, table.choke)
+    choke_kernel = choke_lookup_kernel(*_state(coords)[:4], table.kernel_arrays)
     assert math.isnan(choke_kernel[0]) and choke_kernel[1] == NO_SOLUTION
 
 
@@ -911,12 +909,12 @@ def test_kernel_callable_from_compiled_code_with_default_policy(coarse):
     import numba
 
     @numba.njit
-    def total(h, v, start, step, n, data, choke):
-        return table_lookup_kernel(h, v, 0.05, 6.0, 2.0, 0.2, 0.2, start, step, n, data, choke)
+    def total(h, v, tab):
+        return table_lookup_kernel(h, v, 0.05, 6.0, 2.0, 0.2, 0.2, tab)
 
     v = 8.0 * us1976_kernel(26_000.0)[3]
-    from_compiled = total(26_000.0, v, *coarse.kernel_arrays)
-    direct = table_lookup_kernel(26_000.0, v, 0.05, 6.0, 2.0, 0.2, 0.2, *coarse.kernel_arrays, POLICY_ERROR)
+    from_compiled = total(26_000.0, v, coarse.kernel_arrays)
+    direct = table_lookup_kernel(26_000.0, v, 0.05, 6.0, 2.0, 0.2, 0.2, coarse.kernel_arrays, POLICY_ERROR)
     assert from_compiled[6] == direct[6] == OK
     assert_ulp(from_compiled[:6], direct[:6])  # compiled inside `total`: within ulps
 
@@ -963,12 +961,12 @@ def test_design_lookup_equals_four_lookups_at_eta_zero(coarse):
             alpha, de = np.radians(rng.uniform(-2.0, 6.0)), np.radians(rng.uniform(-20.0, 20.0))
             phi = rng.uniform(g.start[6], 0.5)
             for dh in (0.0, 0.0, 1.0):
-                st = design_lookup_kernel(h + dh, v, alpha, de, phi, *table.kernel_arrays, POLICY_ERROR, out)
+                st = design_lookup_kernel(h + dh, v, alpha, de, phi, table.kernel_arrays, POLICY_ERROR, out)
                 st_c = design_lookup_kernel(
-                    h + dh, v, alpha, de, phi, *table.kernel_arrays, POLICY_ERROR, out_c, cache
+                    h + dh, v, alpha, de, phi, table.kernel_arrays, POLICY_ERROR, out_c, cache
                 )
                 refs = [
-                    table_lookup_kernel(h + dh, v, alpha, 0.0, 0.0, d, p, *table.kernel_arrays, POLICY_ERROR)
+                    table_lookup_kernel(h + dh, v, alpha, 0.0, 0.0, d, p, table.kernel_arrays, POLICY_ERROR)
                     for d, p in ((de, phi), (0.0, phi), (de, 0.0), (0.0, 0.0))
                 ]
                 bad = [r[-1] for r in refs if r[-1] != OK]
@@ -982,8 +980,8 @@ def test_design_lookup_equals_four_lookups_at_eta_zero(coarse):
                 checked += 1
     assert checked > 600
     v = 8.0 * us1976_kernel(26_000.0)[3]
-    assert design_lookup_kernel(26_000.0, v, np.nan, 0.1, 0.2, *coarse.kernel_arrays, 0, out) != OK
-    assert design_lookup_kernel(90_000.0, v, 0.01, 0.1, 0.2, *coarse.kernel_arrays, 0, out) != OK
+    assert design_lookup_kernel(26_000.0, v, np.nan, 0.1, 0.2, coarse.kernel_arrays, 0, out) != OK
+    assert design_lookup_kernel(90_000.0, v, 0.01, 0.1, 0.2, coarse.kernel_arrays, 0, out) != OK
 
 
 def test_corner_cache_gives_the_uncached_lookup(coarse):
@@ -1007,8 +1005,8 @@ def test_corner_cache_gives_the_uncached_lookup(coarse):
     cache = new_corner_cache()
     seen = set()
     for c in coords:
-        plain = table_lookup_kernel(*_state(c), *coarse.kernel_arrays, POLICY_ERROR)
-        cached = table_lookup_kernel(*_state(c), *coarse.kernel_arrays, POLICY_ERROR, cache)
+        plain = table_lookup_kernel(*_state(c), coarse.kernel_arrays, POLICY_ERROR)
+        cached = table_lookup_kernel(*_state(c), coarse.kernel_arrays, POLICY_ERROR, cache)
         assert cached[6] == plain[6]
         seen.add(plain[6])
         if plain[6] == OK:

@@ -50,7 +50,11 @@ from typing import Any
 
 import numba
 
-__all__ = ["kernel", "kernel_options"]
+__all__ = ["COLD_COMPILE_S", "kernel", "kernel_options"]
+
+COLD_COMPILE_S = 60.0
+"""What a first simulation compiles for, measured on the 2-core reference machine with an empty numba
+cache (``benchmarks/bench_first_run.py``); the compile notice quotes it."""
 
 
 def kernel_options(

@@ -2,7 +2,7 @@
 
 Every exception subclasses :class:`AhvError` *and* a built-in (``ValueError`` or ``RuntimeError``), so
 callers can catch either the family or the built-in. Messages name the argument, the value received and the
-valid range (ARCHITECTURE.md §3.7).
+valid range (docs/architecture.md, "Errors").
 
 Compiled (numba) kernels never raise: they return an integer status as their last result. The Python
 wrappers turn a non-zero status into one of the exceptions below via :func:`raise_for_status`.
@@ -25,6 +25,7 @@ CHOKED = 5  # Rayleigh flow: heat addition beyond thermal choking
 NO_SOLUTION = 6  # an inverse relation has no root for this ratio
 NOT_CONVERGED = 7  # an iteration did not converge (should not happen inside the documented range)
 DIVERGED = 8  # a simulation's state left its divergence bounds
+UNKNOWN_CONTROLLER = 9  # a compiled controller kind without a branch in ahv.control.compiled.controller_step
 
 STATUS_NAMES = {
     OK: "ok",
@@ -36,6 +37,7 @@ STATUS_NAMES = {
     NO_SOLUTION: "no solution",
     NOT_CONVERGED: "not converged",
     DIVERGED: "diverged",
+    UNKNOWN_CONTROLLER: "unknown controller kind",
 }
 
 

@@ -2,11 +2,12 @@
 
     d(dx)/dt = A dx + B du,    y = C dx + D du   (C = I over the states, D = 0)
 
-The Jacobians come from central differences with a per-variable step (ARCHITECTURE.md §4: "own central
-differences with per-state relative steps"), optionally improved by one Richardson extrapolation. Only the
-states that carry dynamics in the chosen model are kept (:attr:`ahv.dynamics.DynamicModel.state_names`:
-5 for the rigid model, paper Eq. 33; 9 for the weak and strong models, paper Eq. 1 and Eq. 2-4), with the
-2 inputs (delta_e, Phi). Paper Table 2 lists the eigenvalues of these matrices at M 8 / 26 km.
+The Jacobians come from central differences with a per-variable step (docs/architecture.md, "Stack": "own
+central differences with per-state relative steps"), optionally improved by one Richardson extrapolation.
+Only the states that carry dynamics in the chosen model are kept
+(:attr:`ahv.dynamics.DynamicModel.state_names`: 5 for the rigid model, paper Eq. 33; 9 for the weak and
+strong models, paper Eq. 1 and Eq. 2-4), with the 2 inputs (delta_e, Phi). Paper Table 2 lists the
+eigenvalues of these matrices at M 8 / 26 km.
 
 :class:`LinearModel` keeps the names and units of every signal, converts to a ``control.StateSpace``
 (:meth:`LinearModel.to_control`) and round-trips through ``.mat`` (MATLAB/Octave) and ``.npz`` files.

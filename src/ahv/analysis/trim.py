@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from ahv.analysis.operating_point import OperatingPoint
 from ahv.atmosphere import us1976
@@ -31,12 +30,9 @@ CHOKE_MARGIN = 0.98
 
 
 def _choking_phi(dyn: DynamicModel, altitude_m: float, velocity: float, alphas) -> float:
-    """Smallest thermal-choking Phi over the given alphas (rigid body, elevator neutral)."""
-    limits = []
-    for a in alphas:
-        f = dyn.force_model.evaluate(altitude_m, velocity, a, 0.0, 0.0, 0.0, 0.0, diagnostics=True)
-        limits.append(f.diagnostics["PHI_CHOKE"])
-    return float(min(limits))
+    """Smallest thermal-choking Phi over the given alphas (rigid body, eta_f = 0) from the model's own force
+    source: the table's interpolated limit (the one its lookup refuses at) or the direct model's."""
+    return float(min(dyn.phi_choke(altitude_m, velocity, a, 0.0) for a in alphas))
 
 
 def trim(
@@ -80,6 +76,8 @@ def trim(
     ahv.errors.EnvelopeError
         Flight condition outside the force model (altitude, Mach < 1, detached shock at the guess).
     """
+    from scipy.optimize import least_squares  # here: importing scipy.optimize costs ~0.3 s of a start
+
     act = actuators or ActuatorParams()
     v = mach * us1976(altitude_m).speed_of_sound
     flexible = dyn.kind != "rigid"
@@ -88,7 +86,7 @@ def trim(
     start |= guess or {}
     wf2, wa2 = dyn.dp[DP.OMEGA_F] ** 2, dyn.dp[DP.OMEGA_A] ** 2
     if flexible and guess is None:  # static deflection under the guess loads: omega^2 eta = N
-        f = dyn.force_model.evaluate(altitude_m, v, start["alpha"], 0, 0, start["delta_e"], start["phi"])
+        f = dyn.forces(altitude_m, v, start["alpha"], 0, 0, start["delta_e"], start["phi"])
         start["eta_f"], start["eta_a"] = f.N_f / wf2, f.N_a / wa2
     scale = np.array([dyn.dp[DP.G], 1.0, 1.0] + ([wf2, wa2] if flexible else []))
     rows = [S.V, S.ALPHA, S.Q] + ([S.ETA_F_DOT, S.ETA_A_DOT] if flexible else [])

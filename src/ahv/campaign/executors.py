@@ -9,7 +9,8 @@
 
 Every executor yields :class:`~ahv.campaign.worker.RunOutcome` objects as runs complete (in any order) and
 keeps only a bounded number of runs in flight, so the driver's memory does not grow with the number of
-runs. Results do not depend on the executor: a run is fully determined by its task (ARCHITECTURE.md §3.10).
+runs. Results do not depend on the executor: a run is fully determined by its task (docs/architecture.md,
+"Determinism").
 
 Fault tolerance (a worker process that dies mid-run):
 

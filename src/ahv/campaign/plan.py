@@ -1,6 +1,6 @@
 """Sampling and planning: the per-run dispersion values, the per-run scenarios and the campaign fingerprint.
 
-Seeds (ARCHITECTURE.md §3.10): run ``i`` draws its random dispersions from
+Seeds (docs/architecture.md, "Determinism"): run ``i`` draws its random dispersions from
 ``numpy.random.default_rng(numpy.random.SeedSequence(seed).spawn(n_runs)[i])``, one uniform variate per
 random dispersion in declared order, mapped through the distribution's inverse CDF. Run ``i`` is therefore
 the same run whatever executor or worker runs it, and -- for ``sampling = "random"`` -- also whatever the

@@ -84,7 +84,7 @@ def _guard(value, floor):
 
 
 @kernel
-def design_terms(y, cp, fp, dpd, ts, tst, tn, td, tc, work):
+def design_terms(y, cp, design, work):
     """The design-model terms of the three loops at the measured state (Eq. (35), (43)-(45)).
 
     Evaluates the rigid design model (Eq. (33), eta = 0, nominal forces) at the four inputs of Eq. (43)
@@ -98,8 +98,8 @@ def design_terms(y, cp, fp, dpd, ts, tst, tn, td, tc, work):
         Measurements (:class:`ahv.control.interface.Y`).
     cp : ndarray
         Controller parameters (:class:`CP`; the secant floors are read).
-    fp, dpd, ts, tst, tn, td, tc : ndarray
-        Force parameters, design-model dynamics parameters and its force-table arrays.
+    design : ModelArrays
+        The rigid design model (:class:`ahv.dynamics.eom.ModelArrays`).
     work : ndarray (4, 4) or :data:`WORK_SHAPE`
         Scratch: rows 0-3 the four rows of forces; the rows below them, when present, the design lookup's
         corner cache (:func:`new_work`), which keeps the cell's corners from sample to sample.
@@ -120,9 +120,10 @@ def design_terms(y, cp, fp, dpd, ts, tst, tn, td, tc, work):
     ph = _guard(y[Y.PHI], cp[CP.PHI_SECANT_MIN])
     # rows (de, ph), (0, ph), (de, 0), (0, 0); y has the plant state's indices for V, alpha, q, h
     cache = work[4:].reshape(work[4:].size)  # empty for a (4, 4) work array: the lookup runs uncached
-    st = design_forces_at(y, de, ph, fp, dpd, ts, tst, tn, td, tc, work, cache)
+    st = design_forces_at(y, de, ph, design, work, cache)
     if st != OK:
         return st, 0.0, 0.0, 0.0, 0.0, 0.0
+    dpd = design.dp
     m, iy, g = dpd[DP.M], dpd[DP.IY], dpd[DP.G]
     ca = math.cos(alpha)
     # g_V = (T cos a - D)/m and g_q = M/Iy in the four rows
@@ -187,7 +188,7 @@ def attitude_loops(y, a_c, a_c_dot, first, f_alpha, f_q, g_q, cp, c, cdot):
 
 
 @kernel
-def controller_kernel(t, y, r, first, cp, c, cdot, cmd, diag, fp, dpd, ts, tst, tn, td, tc, work):
+def controller_kernel(t, y, r, first, cp, c, cdot, cmd, diag, design, work):
     """One sample of the Section 4 controller (the compiled-controller signature of
     :func:`ahv.control.compiled.controller_step`).
 
@@ -212,10 +213,8 @@ def controller_kernel(t, y, r, first, cp, c, cdot, cmd, diag, fp, dpd, ts, tst, 
         Receives (delta_e_c [rad], Phi_c).
     diag : ndarray
         Receives the saved channels :data:`CHANNELS`.
-    fp, dpd : ndarray
-        Force parameters and the *design-model* dynamics parameters (rigid, nominal).
-    ts, tst, tn, td, tc : ndarray
-        The design model's force-table arrays (empty with the direct source).
+    design : ModelArrays
+        The rigid, nominal design model (:class:`ahv.dynamics.eom.ModelArrays`).
     work : ndarray (4, 4) or :data:`WORK_SHAPE`
         Scratch for the design-model forces (and its corner cache, :func:`design_terms`).
 
@@ -224,7 +223,7 @@ def controller_kernel(t, y, r, first, cp, c, cdot, cmd, diag, fp, dpd, ts, tst, 
     int
         ``OK``, a force-model status, or ``NONFINITE`` when a control effectiveness vanishes.
     """
-    st, f_v, g_v, f_q, g_q, f_alpha = design_terms(y, cp, fp, dpd, ts, tst, tn, td, tc, work)
+    st, f_v, g_v, f_q, g_q, f_alpha = design_terms(y, cp, design, work)
     if st != OK:
         return st
     q_c, de_c, sig_a, sig_q = attitude_loops(y, r[R.ALPHA], r[R.ALPHA_DOT], first, f_alpha, f_q, g_q, cp, c,

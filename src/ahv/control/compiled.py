@@ -1,13 +1,14 @@
-"""The built-in compiled controllers, selected by an integer ``kind`` inside the fused simulation kernel.
+"""The dispatch of the built-in compiled controllers inside the fused simulation kernel.
 
 numba reuses its disk cache only when every called function is statically known (a kernel passed as an
 argument recompiles in every process), so the simulation calls one dispatcher, :func:`controller_step`,
-which branches to the kernel of the controller's ``kind``: the paper's controller
+which branches on the controller's integer ``kind`` to its kernel: the paper's controller
 (:mod:`ahv.control.ptsmc`, kernel :func:`ahv.control.ahv_loops.controller_kernel`), the LQR baseline
 (:mod:`ahv.control.lqr`) and ``ptsmc_plus`` (:mod:`ahv.control.ptsmc_plus`, kernel
-:func:`ahv.control.plus_loops.plus_kernel`). Adding a built-in: a kernel with this signature (unused
-arguments allowed), a :class:`~ahv.control.interface.CompiledController` subclass with a new ``kind``, a
-branch here and an entry in :data:`CONFIGS`.
+:func:`ahv.control.plus_loops.plus_kernel`). The controllers themselves are listed once, in
+:data:`ahv.control.registry.REGISTRY`; adding a compiled one is its module, one registry line and a branch
+here. A kind without a branch returns :data:`~ahv.errors.UNKNOWN_CONTROLLER` (its own message, never taken
+for a numerical failure).
 """
 
 from __future__ import annotations
@@ -17,28 +18,19 @@ from ahv.control import lqr, ptsmc, ptsmc_plus
 from ahv.control.ahv_loops import controller_kernel
 from ahv.control.lqr import lqr_kernel
 from ahv.control.plus_loops import plus_kernel
-from ahv.errors import NONFINITE
+from ahv.errors import UNKNOWN_CONTROLLER
 
-__all__ = ["CONFIGS", "CONTROLLERS", "controller_step"]
-
-CONFIGS = {"ptsmc": ptsmc.PTSMCConfig, "lqr": lqr.LQRConfig, "ptsmc_plus": ptsmc_plus.PTSMCPlusConfig}
-"""Scenario ``[controller] type`` -> configuration model of each built-in compiled controller."""
-CONTROLLERS = {
-    "ptsmc": ptsmc.PaperController,
-    "lqr": lqr.LQRController,
-    "ptsmc_plus": ptsmc_plus.PlusController,
-}
-"""Scenario ``[controller] type`` -> the built-in compiled controller's class (its channels and units)."""
+__all__ = ["controller_step"]
 
 
 @kernel
-def controller_step(kind, t, y, r, first, cp, c, cdot, cmd, diag, fp, dpd, ts, tst, tn, td, tc, work):
+def controller_step(kind, t, y, r, first, cp, c, cdot, cmd, diag, design, work):
     """One sample of the compiled controller ``kind`` (the interface of :mod:`ahv.control.interface`).
 
     Parameters
     ----------
     kind : int
-        The controller (``ptsmc.KIND``, ``lqr.KIND``, ``ptsmc_plus.KIND``).
+        The controller's ``kind`` (:attr:`ahv.control.interface.CompiledController.kind`).
     t : float
         Time [s].
     y, r : ndarray
@@ -50,19 +42,20 @@ def controller_step(kind, t, y, r, first, cp, c, cdot, cmd, diag, fp, dpd, ts, t
     cdot, cmd, diag : ndarray
         Receive the state derivatives (advanced by forward Euler over the sample), the actuator commands
         ``(delta_e_cmd, phi_cmd)`` and the saved channels.
-    fp, dpd, ts, tst, tn, td, tc, work : ndarray
-        The rigid design model (force parameters, dynamics parameters, force-table arrays) and scratch, for a
-        controller that evaluates it (:func:`ahv.control.ahv_loops.new_work`: kept from sample to sample).
+    design : ModelArrays
+        The rigid design model (:class:`ahv.dynamics.eom.ModelArrays`), for a controller that evaluates it.
+    work : ndarray
+        Its scratch (:func:`ahv.control.ahv_loops.new_work`: kept from sample to sample).
 
     Returns
     -------
     int
-        ``OK`` or the status that stops the run.
+        ``OK``, the status that stops the run, or ``UNKNOWN_CONTROLLER``.
     """
     if kind == ptsmc.KIND:
-        return controller_kernel(t, y, r, first, cp, c, cdot, cmd, diag, fp, dpd, ts, tst, tn, td, tc, work)
+        return controller_kernel(t, y, r, first, cp, c, cdot, cmd, diag, design, work)
     if kind == lqr.KIND:
         return lqr_kernel(t, y, r, first, cp, c, cdot, cmd, diag)
     if kind == ptsmc_plus.KIND:
-        return plus_kernel(t, y, r, first, cp, c, cdot, cmd, diag, fp, dpd, ts, tst, tn, td, tc, work)
-    return NONFINITE
+        return plus_kernel(t, y, r, first, cp, c, cdot, cmd, diag, design, work)
+    return UNKNOWN_CONTROLLER

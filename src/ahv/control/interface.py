@@ -36,7 +36,7 @@ entries of :class:`Y` have the indices of the plant state, :class:`ahv.dynamics.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 from enum import IntEnum
 from typing import Any, ClassVar, Protocol, runtime_checkable
@@ -144,8 +144,6 @@ class CompiledController:
         The values it saves into every result row (its internal signals), with their units.
     measures_flex : bool
         Whether it reads the flexible states (default False).
-    uses_design_model : bool
-        Whether its kernel evaluates the rigid design model's forces (the simulation then passes them).
     """
 
     kind: ClassVar[int]
@@ -153,7 +151,6 @@ class CompiledController:
     channels: ClassVar[tuple[str, ...]] = ()
     channel_units: ClassVar[tuple[str, ...]] = ()
     measures_flex: ClassVar[bool] = False
-    uses_design_model: ClassVar[bool] = False
 
     def parameters(self, setup: ControllerSetup) -> np.ndarray:
         """The kernel's parameter vector for this run."""
@@ -174,8 +171,3 @@ def channel_list(controller: Any) -> tuple[tuple[str, ...], tuple[str, ...]]:
     if len(units) != len(names):
         units = ("-",) * len(names)
     return names, tuple(str(u) for u in units)
-
-
-def as_mapping(names: Sequence[str], values: np.ndarray) -> dict[str, float]:
-    """``{name: float}`` of a compiled vector (what a Python controller receives)."""
-    return dict(zip(names, values.tolist(), strict=False))

@@ -51,6 +51,7 @@ deg step and the loop diverges nonlinearly (measured on fig3). No gain schedulin
 from __future__ import annotations
 
 import math
+from enum import IntEnum
 from typing import ClassVar, Literal
 
 import numpy as np
@@ -74,11 +75,23 @@ DESIGN_STATES = ("V", "alpha", "q", "gamma", "h")
 CHANNELS = ("int_e_V", "int_e_alpha", "delta_e_unsat", "phi_unsat")
 """Saved channels: the two integrals and the unsaturated commands."""
 CHANNEL_UNITS = ("m", "rad s", "rad", "-")
-# parameter layout: K (2 x 7, row-major), u_trim (2), delta_e limits (2)
-_K = 0
-_U0 = 2 * (N_X + N_I)
-_DE_LIM = _U0 + 2
-N_CP = _DE_LIM + 2
+N_GAIN = N_X + N_I
+"""Columns of the gain K (2 x N_GAIN, row-major in the parameter vector: the delta_e row, then Phi's)."""
+
+
+class LP(IntEnum):
+    """Layout of the LQR's parameter vector: K row-major from ``K_DE`` (delta_e row) and ``K_PHI`` (Phi
+    row), the plant's trim inputs, the elevator's position limits."""
+
+    K_DE = 0
+    K_PHI = N_GAIN
+    U_TRIM_DE = 2 * N_GAIN
+    U_TRIM_PHI = 2 * N_GAIN + 1
+    DE_MIN = 2 * N_GAIN + 2
+    DE_MAX = 2 * N_GAIN + 3
+
+
+N_CP = LP.DE_MAX + 1
 
 
 class LQRConfig(StrictModel):
@@ -165,9 +178,9 @@ class LQRController(CompiledController):
         (``setup.actuators``, the scenario's ``[actuators]``)."""
         k = self.design(setup)
         cp = np.zeros(N_CP)
-        cp[_K:_U0] = k.ravel()
-        cp[_U0 : _U0 + 2] = setup.trim.u
-        cp[_DE_LIM], cp[_DE_LIM + 1] = setup.actuators.delta_e_min, setup.actuators.delta_e_max
+        cp[LP.K_DE : LP.U_TRIM_DE] = k.ravel()
+        cp[LP.U_TRIM_DE], cp[LP.U_TRIM_PHI] = setup.trim.u
+        cp[LP.DE_MIN], cp[LP.DE_MAX] = setup.actuators.delta_e_min, setup.actuators.delta_e_max
         return cp
 
     def initial_state(self, setup: ControllerSetup | None = None) -> np.ndarray:
@@ -180,23 +193,23 @@ def lqr_kernel(t, y, r, first, cp, c, cdot, cmd, diag):
     """One sample of the LQR baseline (module docstring); the compiled-controller signature without the
     design model. Returns ``OK`` or ``NONFINITE``."""
     e = (y[Y.V] - r[R.V], y[Y.ALPHA] - r[R.ALPHA], y[Y.Q], y[Y.GAMMA], y[Y.H] - r[R.H], c[0], c[1])
-    u_de = cp[_U0]
-    u_ph = cp[_U0 + 1]
+    u_de = cp[LP.U_TRIM_DE]
+    u_ph = cp[LP.U_TRIM_PHI]
     for j in range(N_X + N_I):
-        u_de -= cp[_K + j] * e[j]
-        u_ph -= cp[_K + N_X + N_I + j] * e[j]
+        u_de -= cp[LP.K_DE + j] * e[j]
+        u_ph -= cp[LP.K_PHI + j] * e[j]
     if not (math.isfinite(u_de) and math.isfinite(u_ph)):
         return NONFINITE
     # the command clipped to the position limits, as a flight computer sends it (the actuator clips alike);
     # delta_e_unsat keeps the unclipped value
-    cmd[0] = min(max(u_de, cp[_DE_LIM]), cp[_DE_LIM + 1])
+    cmd[0] = min(max(u_de, cp[LP.DE_MIN]), cp[LP.DE_MAX])
     cmd[1] = u_ph
     high_ph, low_ph = u_ph >= y[Y.PHI_MAX], u_ph <= 0.0
-    high_de, low_de = u_de >= cp[_DE_LIM + 1], u_de <= cp[_DE_LIM]
+    high_de, low_de = u_de >= cp[LP.DE_MAX], u_de <= cp[LP.DE_MIN]
     for i in range(N_I):
         rate = e[i]  # d/dt int e_i = e_i
-        push_ph = -cp[_K + N_X + N_I + N_X + i] * rate  # the integral's effect on the Phi command
-        push_de = -cp[_K + N_X + i] * rate
+        push_ph = -cp[LP.K_PHI + N_X + i] * rate  # the integral's effect on the Phi command
+        push_de = -cp[LP.K_DE + N_X + i] * rate
         wind = (high_ph and push_ph > 0.0) or (low_ph and push_ph < 0.0)
         wind = wind or (high_de and push_de > 0.0) or (low_de and push_de < 0.0)
         cdot[i] = 0.0 if wind else rate

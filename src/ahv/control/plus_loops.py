@@ -117,7 +117,7 @@ def _clip(x, lo, hi):
 
 
 @kernel
-def plus_kernel(t, y, r, first, cp, c, cdot, cmd, diag, fp, dpd, ts, tst, tn, td, tc, work):
+def plus_kernel(t, y, r, first, cp, c, cdot, cmd, diag, design, work):
     """One sample of ``ptsmc_plus`` (module docstring; the signature of
     :func:`ahv.control.compiled.controller_step`).
 
@@ -126,7 +126,7 @@ def plus_kernel(t, y, r, first, cp, c, cdot, cmd, diag, fp, dpd, ts, tst, tn, td
     sample ``V_ref`` and ``V_hat`` are set to the measured V and ``d_hat`` to steady flight. Returns ``OK``,
     a force-model status, or ``NONFINITE``.
     """
-    st, f_v, g_v, f_q, g_q, f_alpha = design_terms(y, cp, fp, dpd, ts, tst, tn, td, tc, work)
+    st, f_v, g_v, f_q, g_q, f_alpha = design_terms(y, cp, design, work)
     if st != OK:
         return st
     v, phi_max = y[Y.V], y[Y.PHI_MAX]

@@ -140,7 +140,6 @@ class PaperController(CompiledController):
     name: ClassVar[str] = "ptsmc"
     channels: ClassVar[tuple[str, ...]] = ahv_loops.CHANNELS
     channel_units: ClassVar[tuple[str, ...]] = ahv_loops.CHANNEL_UNITS
-    uses_design_model: ClassVar[bool] = True
 
     def __init__(self, config: PTSMCConfig | None = None) -> None:
         self.config = config or PTSMCConfig()

@@ -119,6 +119,10 @@ class PTSMCPlusConfig(PTSMCConfig):
         """The controller of this configuration."""
         return PlusController(self)
 
+    def check_scenario(self, scenario) -> None:
+        """Reject a scenario this controller cannot fly as configured (:func:`check_scenario`)."""
+        check_scenario(scenario)
+
 
 _PARAMETER_FIELDS = {
     PP.K_H: ("altitude_gain_1_s", 1.0),
@@ -146,7 +150,6 @@ class PlusController(CompiledController):
     name: ClassVar[str] = "ptsmc_plus"
     channels: ClassVar[tuple[str, ...]] = plus_loops.CHANNELS
     channel_units: ClassVar[tuple[str, ...]] = plus_loops.CHANNEL_UNITS
-    uses_design_model: ClassVar[bool] = True
 
     def __init__(self, config: PTSMCPlusConfig | None = None) -> None:
         self.config = config or PTSMCPlusConfig()

@@ -6,6 +6,9 @@ the EOM reading options to the compiled right-hand side :func:`ahv.dynamics.eom.
 
 from __future__ import annotations
 
+import math
+from dataclasses import astuple, dataclass
+
 import numpy as np
 
 from ahv.dynamics.eom import (
@@ -17,11 +20,13 @@ from ahv.dynamics.eom import (
     STATE_UNITS,
     DynamicsOptions,
     Model,
+    ModelArrays,
     S,
     pack_dynamics,
     rhs_kernel,
 )
 from ahv.errors import OK, ConfigError, raise_for_status
+from ahv.table.kernels import new_corner_cache
 
 __all__ = [
     "INPUT_NAMES",
@@ -31,11 +36,28 @@ __all__ = [
     "DynamicModel",
     "DynamicsOptions",
     "Model",
+    "ModelArrays",
+    "PlantFactors",
     "S",
 ]
 
-_EMPTY_F = np.empty(0)
-_EMPTY_I = np.empty(0, dtype=np.int64)
+
+@dataclass(frozen=True)
+class PlantFactors:
+    """An off-nominal plant (Monte Carlo dispersions): scale factors on m, I_y and the free-stream density.
+
+    ``density`` scales the density at fixed temperature and Mach number: every pressure and mass flow of
+    the inviscid force model scales with it, so it multiplies all six force outputs. Each in [0.5, 1.5].
+    """
+
+    mass: float = 1.0
+    inertia: float = 1.0
+    density: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name, value in zip(("mass", "inertia", "density"), astuple(self), strict=True):
+            if not (math.isfinite(value) and 0.5 <= value <= 1.5):
+                raise ConfigError(f"PlantFactors.{name}={value!r} must be in [0.5, 1.5]")
 
 
 class DynamicModel:
@@ -53,10 +75,18 @@ class DynamicModel:
         Use this 7-D table as the force source instead of the direct kernel.
     perturbation : (k_T, k_D, k_M)
         Paper Eq. (59) scale factors on thrust, drag and pitching moment.
+    factors : PlantFactors, optional
+        Off-nominal mass, inertia and density (default: nominal).
     """
 
     def __init__(
-        self, kind="rigid", force_model=None, options=None, table=None, perturbation=(1.0, 1.0, 1.0)
+        self,
+        kind="rigid",
+        force_model=None,
+        options=None,
+        table=None,
+        perturbation=(1.0, 1.0, 1.0),
+        factors: PlantFactors | None = None,
     ):
         from ahv.forces.model import ForceModel
 
@@ -69,22 +99,41 @@ class DynamicModel:
         self.options = options or DynamicsOptions()
         self.table = table
         self.perturbation = tuple(float(k) for k in perturbation)
+        self.factors = factors or PlantFactors()
         self.fp = self.force_model.params
         self.dp = pack_dynamics(
             self.force_model.vehicle,
             self.options,
             "table" if table is not None else "direct",
             self.perturbation,
+            density_factor=self.factors.density,
+            mass_factor=self.factors.mass,
+            inertia_factor=self.factors.inertia,
         )
-        if table is not None:
-            self.tab = table.kernel_arrays
-        else:
-            self.tab = (_EMPTY_F, _EMPTY_F, _EMPTY_I, np.empty((0, 6)), _EMPTY_F)
+        self.dp.setflags(write=False)  # only ahv.dynamics writes it, here
+        forces = table.kernel_arrays if table is not None else self.force_model.arrays
+        self.arrays = ModelArrays(int(self.model), self.dp, forces)
+        """The model as compiled code takes it (:class:`~ahv.dynamics.eom.ModelArrays`)."""
         self.state_names = MODEL_STATES[self.model]
         self.input_names = INPUT_NAMES
         vehicle = self.force_model.vehicle
         if self.model == Model.STRONG and not vehicle.calibration.is_default:
             self._warn_limits(vehicle)
+
+    def with_parameters(self, changes: dict) -> DynamicModel:
+        """A copy whose dynamics parameters (layout :class:`~ahv.dynamics.eom.DP`) have ``changes``
+        (``{DP.LAMBDA_F: 0.0, ...}``): for model cross-checks such as the strong model without inertial
+        coupling; the only way to change them after construction."""
+        import copy
+
+        dp = self.dp.copy()
+        for index, value in changes.items():
+            dp[int(index)] = float(value)
+        dp.setflags(write=False)
+        new = copy.copy(self)
+        new.dp = dp
+        new.arrays = self.arrays._replace(dp=dp)
+        return new
 
     def _warn_limits(self, vehicle) -> None:
         """Warn when the calibrated coupling breaks a physical limit (:mod:`ahv.dynamics.coupling`)."""
@@ -100,12 +149,25 @@ class DynamicModel:
         return f"DynamicModel({self.kind!r}, source={source!r}, options={self.options})"
 
     def rhs_status(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, int]:
-        """(dx/dt, status) without raising; ``x`` has the full 9-state layout."""
+        """(dx/dt, status) without raising; ``x`` has the full 9-state layout.
+
+        A table's lookups go through a corner cache (the one compiled variant of the lookup the closed loop
+        uses too, so a first run compiles it once)."""
         out = np.zeros(N_STATES)
-        st = rhs_kernel(
-            int(self.model), np.asarray(x, float), np.asarray(u, float), self.fp, self.dp, *self.tab, out
-        )
+        st = rhs_kernel(self.arrays, np.asarray(x, float), np.asarray(u, float), out, new_corner_cache())
         return out, st
+
+    def forces(self, altitude_m, velocity_m_s, alpha, eta_f=0.0, eta_a=0.0, delta_e=0.0, phi=0.0):
+        """The nominal forces (:class:`~ahv.forces.model.Forces`) from this model's own source: the table's
+        lookup or the direct model (no Eq. (59) or density factors)."""
+        source = self.table.lookup if self.table is not None else self.force_model.evaluate
+        return source(altitude_m, velocity_m_s, alpha, eta_f, eta_a, delta_e, phi)
+
+    def phi_choke(self, altitude_m, velocity_m_s, alpha, eta_f=0.0) -> float:
+        """The thermal-choking limit Phi_choke from this model's own source (the table's interpolated limit,
+        which its lookup refuses at, or the direct model's)."""
+        source = self.table if self.table is not None else self.force_model
+        return source.phi_choke(altitude_m, velocity_m_s, alpha, eta_f)
 
     def rhs(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """dx/dt at state ``x`` (9 states, :data:`STATE_NAMES`) and input ``u`` = (delta_e, Phi).

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from enum import IntEnum
 
 import numpy as np
 
@@ -71,16 +72,33 @@ class ActuatorParams:
             raise ConfigError(f"ActuatorParams.phi_choke_margin={self.phi_choke_margin} must be in [0, 0.5)")
 
     def to_array(self) -> np.ndarray:
-        """(omega, zeta, min, max, rate_max) for the elevator then the fuel actuator, then
-        (phi_choke_limit as 0/1, phi_choke_margin): :data:`N_AP` values."""
-        return np.array(
-            [self.omega_e, self.zeta_e, self.delta_e_min, self.delta_e_max, self.delta_e_rate_max,
-             self.omega_phi, self.zeta_phi, self.phi_min, self.phi_max, self.phi_rate_max,
-             float(self.phi_choke_limit), self.phi_choke_margin]
-        )  # fmt: skip
+        """The :data:`N_AP` values in the layout :class:`AP` (for compiled code)."""
+        ap = np.empty(N_AP)
+        for index in AP:
+            ap[index] = float(getattr(self, index.name.lower()))
+        return ap
 
 
-N_AP = 12
+class AP(IntEnum):
+    """Index of each actuator parameter in :meth:`ActuatorParams.to_array` (the field of the same name)."""
+
+    OMEGA_E = 0
+    ZETA_E = 1
+    DELTA_E_MIN = 2
+    DELTA_E_MAX = 3
+    DELTA_E_RATE_MAX = 4
+    OMEGA_PHI = 5
+    ZETA_PHI = 6
+    PHI_MIN = 7
+    PHI_MAX = 8
+    """The constant upper limit (0.55); in a closed loop's working copy, the moving limit of the step."""
+    PHI_RATE_MAX = 9
+    PHI_CHOKE_LIMIT = 10
+    """1.0: the upper limit follows the thermal-choking limit; 0.0: the constant."""
+    PHI_CHOKE_MARGIN = 11
+
+
+N_AP = len(AP)
 """Length of :meth:`ActuatorParams.to_array`."""
 
 
@@ -103,5 +121,11 @@ def actuator_rhs_kernel(xa, cmd, ap, out, offset=0):
     ``cmd`` = (delta_ec, Phi_c); ``ap`` from :meth:`ActuatorParams.to_array`. With ``offset``, the four
     states sit at ``xa[offset:offset + 4]`` and so do their derivatives in ``out`` (no slicing)."""
     o = offset
-    out[o], out[o + 1] = _second_order(xa[o], xa[o + 1], cmd[0], ap[0], ap[1], ap[2], ap[3], ap[4])
-    out[o + 2], out[o + 3] = _second_order(xa[o + 2], xa[o + 3], cmd[1], ap[5], ap[6], ap[7], ap[8], ap[9])
+    out[o], out[o + 1] = _second_order(
+        xa[o], xa[o + 1], cmd[0], ap[AP.OMEGA_E], ap[AP.ZETA_E], ap[AP.DELTA_E_MIN], ap[AP.DELTA_E_MAX],
+        ap[AP.DELTA_E_RATE_MAX],
+    )  # fmt: skip
+    out[o + 2], out[o + 3] = _second_order(
+        xa[o + 2], xa[o + 3], cmd[1], ap[AP.OMEGA_PHI], ap[AP.ZETA_PHI], ap[AP.PHI_MIN], ap[AP.PHI_MAX],
+        ap[AP.PHI_RATE_MAX],
+    )  # fmt: skip

@@ -6,9 +6,10 @@ simulations line up; the rigid model keeps the four modal states at zero (their 
     x = [V, alpha, q, h, theta, eta_f, eta_f_dot, eta_a, eta_a_dot],   u = [delta_e, Phi]
 
 One compiled right-hand side, :func:`rhs_kernel`, serves every model (selected by an integer), so callers
-compose it statically and numba's cache is reused (ARCHITECTURE.md §3). Forces come from the force model,
-directly (``forces_kernel``) or through the 7-D table (``table_lookup_kernel``), selected by
-``dp[DP.FORCE_SOURCE]``; perturbation factors on T, D, M_y (paper Eq. 59) are part of the parameters.
+compose it statically and numba's cache is reused (docs/architecture.md, "The kernel style"). Forces come
+from the force model, directly (``forces_kernel``) or through the 7-D table (``table_lookup_kernel``),
+selected by ``dp[DP.FORCE_SOURCE]``; perturbation factors on T, D, M_y (paper Eq. 59) are part of the
+parameters.
 
 Reading notes settled here (model notes §5), each an explicit option of :class:`DynamicsOptions`:
 
@@ -29,14 +30,17 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 from enum import IntEnum
+from typing import NamedTuple
 
 import numpy as np
+from numba import types
+from numba.extending import overload
 
 from ahv._jit import kernel
 from ahv.constants import G0, R_EARTH_US76
 from ahv.errors import NONFINITE, OK, ConfigError
-from ahv.forces.model import choking_limit_kernel, design_forces_kernel, forces_rates_kernel
-from ahv.table.kernels import choke_lookup_kernel, design_lookup_kernel, table_lookup_kernel
+from ahv.forces.model import DirectForces, choking_limit_kernel, design_forces_kernel, forces_rates_kernel
+from ahv.table.kernels import TableArrays, choke_lookup_kernel, design_lookup_kernel, table_lookup_kernel
 
 STATE_NAMES = ("V", "alpha", "q", "h", "theta", "eta_f", "eta_f_dot", "eta_a", "eta_a_dot")
 STATE_UNITS = ("m/s", "rad", "rad/s", "m", "rad", "-", "1/s", "-", "1/s")
@@ -87,24 +91,90 @@ DP = IntEnum(
 N_DP = len(DP)
 
 
+class ModelArrays(NamedTuple):
+    """What compiled code needs of a dynamic model: the bundle :attr:`ahv.dynamics.DynamicModel.arrays`
+    builds (only :mod:`ahv.dynamics` writes ``dp``; only :mod:`ahv.table` builds a table's arrays).
+
+    Attributes
+    ----------
+    model : int
+        :class:`Model` value.
+    dp : ndarray
+        Dynamics parameters (layout :class:`DP`, :func:`pack_dynamics`).
+    forces : TableArrays or DirectForces
+        The force source: a table (:attr:`ahv.table.ForceTable.kernel_arrays`) or the direct model
+        (:attr:`ahv.forces.model.ForceModel.arrays`). Its *type* selects the source when a kernel is compiled
+        (:func:`forces_at`): a run compiles only the source it uses.
+    """
+
+    model: int
+    dp: np.ndarray
+    forces: TableArrays | DirectForces
+
+
+def _is_direct(forces) -> bool:
+    """The numba type of a force source is :class:`~ahv.forces.model.DirectForces` (else a table)."""
+    return isinstance(forces, types.BaseNamedTuple) and forces.instance_class is DirectForces
+
+
+def _source_forces(forces, x, u, policy, diag, cache):  # pragma: no cover - compiled through its overload
+    """(L, D, M_y, T, N_f, N_a, status) of a force source at state ``x``, input ``u`` (compiled only)."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(_source_forces, inline="always")
+def _source_forces_overload(forces, x, u, policy, diag, cache):
+    if _is_direct(forces):
+        return lambda forces, x, u, policy, diag, cache: forces_rates_kernel(
+            x[S.H], x[S.V], x[S.ALPHA], x[S.ETA_F], x[S.ETA_A], u[0], u[1],
+            x[S.Q], x[S.ETA_F_DOT], x[S.ETA_A_DOT], forces.fp, diag,
+        )  # fmt: skip
+    return lambda forces, x, u, policy, diag, cache: table_lookup_kernel(
+        x[S.H], x[S.V], x[S.ALPHA], x[S.ETA_F], x[S.ETA_A], u[0], u[1], forces, policy, cache
+    )
+
+
+def _source_choke(forces, h, v, alpha, eta_f, policy):  # pragma: no cover - compiled through its overload
+    """(Phi_choke, status) of a force source (compiled only)."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(_source_choke, inline="always")
+def _source_choke_overload(forces, h, v, alpha, eta_f, policy):
+    if _is_direct(forces):
+        return lambda forces, h, v, alpha, eta_f, policy: choking_limit_kernel(h, v, alpha, eta_f, forces.fp)
+    return lambda forces, h, v, alpha, eta_f, policy: choke_lookup_kernel(h, v, alpha, eta_f, forces, policy)
+
+
+def _source_design(forces, x, delta_e, phi, policy, out, cache):  # pragma: no cover - compiled only
+    """The four Eq. (43) rows of (L, D, M_y, T) of a force source into ``out``; a status (compiled only)."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(_source_design, inline="always")
+def _source_design_overload(forces, x, delta_e, phi, policy, out, cache):
+    if _is_direct(forces):  # the engine and the elevator are additive: the shared airframe is computed once
+        return lambda forces, x, delta_e, phi, policy, out, cache: design_forces_kernel(
+            x[S.H], x[S.V], x[S.ALPHA], delta_e, phi, x[S.Q], forces.fp, out
+        )
+    return lambda forces, x, delta_e, phi, policy, out, cache: design_lookup_kernel(
+        x[S.H], x[S.V], x[S.ALPHA], delta_e, phi, forces, policy, out, cache
+    )
+
+
 @kernel(inline=True)
-def forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, tab_choke, diag, cache=None):
-    """(L, D, M_y, T, N_f, N_a, status) at state ``x`` and input ``u``, scaled by the Eq. (59) factors.
+def forces_at(x, u, m, diag, cache=None):
+    """(L, D, M_y, T, N_f, N_a, status) of model ``m`` (:class:`ModelArrays`) at state ``x`` and input
+    ``u``, scaled by the Eq. (59) factors.
 
     ``diag``: receives the direct force model's diagnostics (length ``N_DIAG``), or length 0 to skip them
     (unused with the table); the caller passes it so that this function never allocates. ``cache``: an
     optional table corner cache (:func:`ahv.table.new_corner_cache`) for repeated lookups.
     """
-    if dp[DP.FORCE_SOURCE] > 0.5:
-        lift, drag, mom, thrust, n_f, n_a, st = table_lookup_kernel(
-            x[S.H], x[S.V], x[S.ALPHA], x[S.ETA_F], x[S.ETA_A], u[0], u[1],
-            tab_start, tab_step, tab_n, tab_data, tab_choke, int(dp[DP.TABLE_POLICY]), cache,
-        )  # fmt: skip
-    else:
-        lift, drag, mom, thrust, n_f, n_a, st = forces_rates_kernel(
-            x[S.H], x[S.V], x[S.ALPHA], x[S.ETA_F], x[S.ETA_A], u[0], u[1],
-            x[S.Q], x[S.ETA_F_DOT], x[S.ETA_A_DOT], fp, diag,
-        )  # fmt: skip
+    dp = m.dp
+    lift, drag, mom, thrust, n_f, n_a, st = _source_forces(
+        m.forces, x, u, int(dp[DP.TABLE_POLICY]), diag, cache
+    )
     k = dp[DP.K_RHO]  # density factor: every pressure and mass flow of the inviscid model scales with rho
     drag *= dp[DP.K_D]
     mom *= dp[DP.K_M]
@@ -113,26 +183,21 @@ def forces_at(x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, tab_choke, dia
 
 
 @kernel
-def choke_limit_at(h, v, alpha, eta_f, fp, dp, tab_start, tab_step, tab_n, tab_choke):
-    """(Phi_choke, status): the combustor's thermal-choking limit at (h, V, alpha, eta_f) from a model's
-    force source (``fp``, ``dp`` and the table arrays of the plant, or of the design model).
+def choke_limit_at(h, v, alpha, eta_f, m):
+    """(Phi_choke, status): the combustor's thermal-choking limit at (h, V, alpha, eta_f) from the force
+    source of model ``m`` (:class:`ModelArrays`: the plant, or the controller's design model).
 
     The table's interpolated limit (:func:`ahv.table.choke_lookup_kernel`, the value its lookup refuses
     states at) or the direct model's (:func:`ahv.forces.model.choking_limit_kernel`); it depends on h, V,
     alpha and eta_f only (model notes §3.2). Not scaled by the Eq. (59) factors, which act on the forces.
     """
-    if dp[DP.FORCE_SOURCE] > 0.5:
-        return choke_lookup_kernel(
-            h, v, alpha, eta_f, tab_start, tab_step, tab_n, tab_choke, int(dp[DP.TABLE_POLICY])
-        )
-    return choking_limit_kernel(h, v, alpha, eta_f, fp)
+    return _source_choke(m.forces, h, v, alpha, eta_f, int(m.dp[DP.TABLE_POLICY]))
 
 
 @kernel
-def design_forces_at(
-    x, delta_e, phi, fp, dp, tab_start, tab_step, tab_n, tab_data, tab_choke, out, cache=None
-):  # fmt: skip
-    """Rigid design-model forces at eta = 0 for the four inputs of the paper's Eq. (43).
+def design_forces_at(x, delta_e, phi, m, out, cache=None):
+    """Rigid design-model forces (model ``m``, :class:`ModelArrays`) at eta = 0 for the four inputs of the
+    paper's Eq. (43).
 
     Writes rows (delta_e, phi), (0, phi), (delta_e, 0), (0, 0) of (L, D, M_y, T) into ``out`` (4, 4),
     scaled like :func:`forces_at`, and returns a status. Reads V, alpha, q, h of ``x``. ``cache``: an
@@ -140,17 +205,10 @@ def design_forces_at(
     table as the source, one shared locate (:func:`ahv.table.design_lookup_kernel`); directly, one airframe
     evaluation with the engine and elevator twice (:func:`ahv.forces.model.design_forces_kernel`).
     """
-    if dp[DP.FORCE_SOURCE] > 0.5:
-        st = design_lookup_kernel(
-            x[S.H], x[S.V], x[S.ALPHA], delta_e, phi, tab_start, tab_step, tab_n, tab_data, tab_choke,
-            int(dp[DP.TABLE_POLICY]), out, cache,
-        )  # fmt: skip
-        if st != OK:
-            return st
-    else:  # the engine and the elevator are additive: the shared airframe is computed once
-        st = design_forces_kernel(x[S.H], x[S.V], x[S.ALPHA], delta_e, phi, x[S.Q], fp, out)
-        if st != OK:
-            return st
+    dp = m.dp
+    st = _source_design(m.forces, x, delta_e, phi, int(dp[DP.TABLE_POLICY]), out, cache)
+    if st != OK:
+        return st
     k = dp[DP.K_RHO]
     for i in range(4):
         out[i, 0] *= k
@@ -184,23 +242,18 @@ def _solve_strong(m, iy_eta, lam, lf, la, pf, pa, r0, r1, r2, r3, r4):
 
 
 @kernel(inline=True)
-def rhs_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, tab_choke, out, cache=None):
-    """State derivative of the rigid (0), weak (1) or strong (2) model; writes ``out``, returns a status.
+def rhs_kernel(m, x, u, out, cache=None):
+    """State derivative of the rigid, weak or strong model ``m``; writes ``out``, returns a status.
 
     Parameters
     ----------
-    model : int
-        :class:`Model` value.
+    m : ModelArrays
+        The model (:attr:`ahv.dynamics.DynamicModel.arrays`): its :class:`Model`, force and dynamics
+        parameters and force table.
     x : ndarray (9,)
         State, layout :data:`STATE_NAMES` (SI, radians).
     u : ndarray (2,)
         Inputs (delta_e [rad], Phi [-]).
-    fp : ndarray
-        Force-model parameters (:func:`ahv.forces.model.pack_parameters`).
-    dp : ndarray
-        Dynamics parameters (layout :class:`DP`, from :func:`pack_dynamics`).
-    tab_start, tab_step, tab_n, tab_data, tab_choke : ndarray
-        Force-table axes and data (empty arrays with the direct force source).
     out : ndarray (9,)
         Receives dx/dt.
     cache : ndarray, optional
@@ -216,11 +269,12 @@ def rhs_kernel(model, x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, tab_ch
     for i in range(N_STATES):
         if not math.isfinite(x[i]):
             return NONFINITE
-    lift, drag, mom, thrust, n_f, n_a, st = forces_at(  # out[:0]: an empty diag view, no allocation
-        x, u, fp, dp, tab_start, tab_step, tab_n, tab_data, tab_choke, out[:0], cache
-    )
+    # out[:0]: an empty diag view, no allocation
+    lift, drag, mom, thrust, n_f, n_a, st = forces_at(x, u, m, out[:0], cache)
     if st != OK:
         return st
+    model = m.model
+    dp = m.dp
     m = dp[DP.M]
     g = dp[DP.G]
     v = x[S.V]
@@ -343,11 +397,14 @@ def pack_dynamics(
     perturbation: tuple[float, float, float] = (1.0, 1.0, 1.0),
     table_policy: int = 0,
     density_factor: float = 1.0,
+    mass_factor: float = 1.0,
+    inertia_factor: float = 1.0,
 ) -> np.ndarray:
     """Dynamics parameter vector (layout :class:`DP`) from a vehicle, options and the force source.
 
     ``perturbation`` holds the paper Eq. (59) scale factors (k_T, k_D, k_M) on T, D and M_y;
-    ``density_factor`` scales all six force outputs (a free-stream density deviation at fixed T and Mach).
+    ``density_factor`` scales all six force outputs (a free-stream density deviation at fixed T and Mach);
+    ``mass_factor`` and ``inertia_factor`` scale m and I_y (an off-nominal plant, Monte Carlo dispersions).
     The vehicle's calibration factor ``inertial_coupling`` multiplies lambda_f, lambda_a, psi_f and psi_a
     (:mod:`ahv.calibration`; its physical limits: :func:`ahv.dynamics.coupling.coupling_limits`).
     """
@@ -358,7 +415,8 @@ def pack_dynamics(
         raise ConfigError(f"force_source={force_source!r} must be 'direct' or 'table'")
     fore, aft = beam_modes(vehicle)
     dp = np.zeros(N_DP)
-    dp[DP.M], dp[DP.IY] = vehicle.calibration.rigid_mass * vehicle.mass.m, vehicle.mass.Iy
+    dp[DP.M] = mass_factor * (vehicle.calibration.rigid_mass * vehicle.mass.m)
+    dp[DP.IY] = inertia_factor * vehicle.mass.Iy
     dp[DP.G], dp[DP.R_E] = options.gravity, options.earth_radius
     dp[DP.OMEGA_F], dp[DP.OMEGA_A] = fore.omega, aft.omega
     dp[DP.ZETA_F], dp[DP.ZETA_A] = fore.zeta, aft.zeta

@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 from enum import IntEnum
+from typing import NamedTuple
 
 import numpy as np
 
@@ -1021,6 +1022,14 @@ class Forces:
         return out
 
 
+class DirectForces(NamedTuple):
+    """The direct first-principles force source as compiled code takes it (:attr:`ForceModel.arrays`): the
+    packed parameters (:func:`pack_parameters`). Its type, against :class:`ahv.table.TableArrays`, selects
+    the source when a kernel is compiled (:mod:`ahv.dynamics.eom`), so a run compiles only its own."""
+
+    fp: np.ndarray
+
+
 class ForceModel:
     """A vehicle + options bound to a packed parameter vector; evaluates :func:`forces_kernel`.
 
@@ -1037,6 +1046,8 @@ class ForceModel:
         self.options = options or ForceOptions()
         self.params = pack_parameters(self.vehicle, self.options)
         self.params.setflags(write=False)
+        self.arrays = DirectForces(self.params)
+        """This model as a force source of compiled code (:class:`DirectForces`)."""
 
     def __repr__(self) -> str:
         return f"ForceModel(vehicle={self.vehicle.hash()[:12]}, options={self.options})"

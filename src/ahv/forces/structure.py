@@ -11,7 +11,7 @@ on both beams.
 Mode (textbook Euler-Bernoulli cantilever, e.g. Blevins, *Formulas for Natural Frequency and Mode Shape*,
 Table 8-1; model notes §4.2):
 
-    1 + cos(beta) cosh(beta) = 0                   -> beta = beta_1 L' = 1.8751041 (solved with brentq)
+    1 + cos(beta) cosh(beta) = 0                   -> beta = beta_1 L' = 1.8751041 (BETA1)
     sigma = (sinh beta - sin beta) / (cosh beta + cos beta) = 0.7340955
     Phi(xi) = cosh(beta xi) - cos(beta xi) - sigma (sinh(beta xi) - sin(beta xi)),   int_0^1 Phi^2 = 1
     phi(x) = Phi(x / L') / sqrt(mhat L')           (mass-normalised: int mhat phi^2 dx = 1)
@@ -45,10 +45,9 @@ from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ahv._jit import kernel
-from ahv.errors import ConvergenceError, EnvelopeError
+from ahv.errors import EnvelopeError
 from ahv.vehicle import Vehicle
 
 __all__ = [
@@ -79,16 +78,11 @@ def cantilever_characteristic(beta: float) -> float:
     return 1.0 + math.cos(beta) * math.cosh(beta)
 
 
-def _first_root() -> float:
-    # The bracket holds only the first root (the second is 4.694); tolerances at the float64 limit.
-    beta = brentq(cantilever_characteristic, 1.5, 2.5, xtol=1e-15, rtol=4.0 * np.finfo(float).eps)
-    if not abs(cantilever_characteristic(beta)) < 1e-13:
-        raise ConvergenceError(f"cantilever root beta={beta!r}: residual {cantilever_characteristic(beta)!r}")
-    return beta
-
-
-BETA1: float = _first_root()
-"""First clamped-free eigenvalue beta_1 L' = 1.87510407 [-] (root of 1 + cos x cosh x = 0)."""
+BETA1: float = 1.8751040687119611
+"""First clamped-free eigenvalue beta_1 L' = 1.87510407 [-]: the root of 1 + cos x cosh x = 0 between 1.5
+and 2.5 (Blevins 8-1), as ``scipy.optimize.brentq`` finds it at the float64 limit (xtol 1e-15; the nearest
+double to mpmath's 1.87510406871196116645: tests/test_structure.py). A literal, so that importing the force
+model does not import scipy.optimize (~0.3 s of every command's start)."""
 SIGMA1: float = (math.sinh(BETA1) - math.sin(BETA1)) / (math.cosh(BETA1) + math.cos(BETA1))
 """Mode-shape constant sigma_1 = (sinh b - sin b)/(cosh b + cos b) = 0.7340955 [-]."""
 

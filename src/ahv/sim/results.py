@@ -77,7 +77,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ahv import __version__
-from ahv.control.compiled import CONTROLLERS
+from ahv.control.registry import REGISTRY
 from ahv.errors import ConfigError
 from ahv.fileio import atomic_write
 from ahv.provenance import git_revision
@@ -94,8 +94,9 @@ CHANNELS = BASE_CHANNELS
 """Channels of every run, in column order (a controller's own channels follow them)."""
 CHANNEL_UNITS: dict[str, str] = dict(zip(BASE_CHANNELS, BASE_CHANNEL_UNITS, strict=True)) | {
     name: unit
-    for ctrl in CONTROLLERS.values()
-    for name, unit in zip(ctrl.channels, ctrl.channel_units, strict=True)
+    for entry in REGISTRY
+    if entry.controller is not None
+    for name, unit in zip(entry.controller.channels, entry.controller.channel_units, strict=True)
 }
 """Default unit of each channel of every run and of the built-in controllers (SI, radians)."""
 

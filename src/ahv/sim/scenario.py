@@ -60,13 +60,13 @@ from pydantic import (
     model_validator,
 )
 
-from ahv.control.lqr import LQRConfig
 from ahv.control.ptsmc import LOOPS, PTSMCConfig
-from ahv.control.ptsmc_plus import PTSMCPlusConfig, check_scenario
+from ahv.control.registry import CONTROLLER_TYPES, ControllerSpec
 from ahv.control.smc import GAIN_FIELDS, GAIN_RANGES
-from ahv.control.user import PythonControllerConfig
+from ahv.dynamics import PlantFactors
 from ahv.dynamics.actuators import ActuatorParams
 from ahv.errors import ConfigError
+from ahv.sim.commands import evaluate, profile_rows
 from ahv.tomlfiles import builtin_files, read_builtin_or_file
 from ahv.tomlfiles import format_validation_error as _format_validation_error
 from ahv.units import DEG
@@ -122,95 +122,70 @@ class Flight(_Model):
 
 
 # --- command profiles ---------------------------------------------------------------------------------------
-def _end_after_start(cls: type, end_s: float, info: ValidationInfo) -> float:
-    start_s = info.data.get("start_s")
-    if start_s is not None and not end_s > start_s:
-        raise ValueError(f"must be > start_s = {start_s:g}")
-    return end_s
+class _Step(_Model):
+    """A step at ``time_s`` [s] (applied for ``t >= time_s``) of its subclass's delta."""
+
+    type: Literal["step"]
+    time_s: float = Field(0.0, ge=0.0)
 
 
-class VelocityStep(_Model):
+class _Ramp(_Model):
+    """A ramp of its subclass's delta, linear from ``start_s`` to ``end_s`` [s], held after."""
+
+    type: Literal["ramp"]
+    start_s: float = Field(ge=0.0)
+    end_s: float
+
+    @field_validator("end_s", mode="after")
+    @classmethod
+    def _end_after_start(cls, end_s: float, info: ValidationInfo) -> float:
+        start_s = info.data.get("start_s")
+        if start_s is not None and not end_s > start_s:
+            raise ValueError(f"must be > start_s = {start_s:g}")
+        return end_s
+
+
+class VelocityStep(_Step):
     """A velocity step of ``delta_m_s`` [m/s] at ``time_s`` [s] (applied for ``t >= time_s``)."""
 
-    type: Literal["step"]
-    time_s: float = Field(0.0, ge=0.0)
     delta_m_s: float
 
 
-class VelocityRamp(_Model):
+class VelocityRamp(_Ramp):
     """A velocity ramp by ``delta_m_s`` [m/s], linear from ``start_s`` to ``end_s`` [s], held after."""
 
-    type: Literal["ramp"]
-    start_s: float = Field(ge=0.0)
-    end_s: float
     delta_m_s: float
 
-    _ordered = field_validator("end_s", mode="after")(_end_after_start)
 
-
-class AlphaStep(_Model):
+class AlphaStep(_Step):
     """An angle-of-attack step of ``delta_deg`` [deg] at ``time_s`` [s] (applied for ``t >= time_s``)."""
 
-    type: Literal["step"]
-    time_s: float = Field(0.0, ge=0.0)
     delta_deg: float
 
 
-class AlphaRamp(_Model):
+class AlphaRamp(_Ramp):
     """An angle-of-attack ramp by ``delta_deg`` [deg], linear from ``start_s`` to ``end_s`` [s], then held."""
 
-    type: Literal["ramp"]
-    start_s: float = Field(ge=0.0)
-    end_s: float
     delta_deg: float
 
-    _ordered = field_validator("end_s", mode="after")(_end_after_start)
 
-
-class AltitudeStep(_Model):
+class AltitudeStep(_Step):
     """An altitude-command step of ``delta_m`` [m] at ``time_s`` [s] (applied for ``t >= time_s``)."""
 
-    type: Literal["step"]
-    time_s: float = Field(0.0, ge=0.0)
     delta_m: float
 
 
-class AltitudeRamp(_Model):
+class AltitudeRamp(_Ramp):
     """An altitude-command ramp by ``delta_m`` [m], linear from ``start_s`` to ``end_s`` [s], held after."""
 
-    type: Literal["ramp"]
-    start_s: float = Field(ge=0.0)
-    end_s: float
     delta_m: float
-
-    _ordered = field_validator("end_s", mode="after")(_end_after_start)
 
 
 VelocitySegment = Annotated[VelocityStep | VelocityRamp, Field(discriminator="type")]
 AlphaSegment = Annotated[AlphaStep | AlphaRamp, Field(discriminator="type")]
 AltitudeSegment = Annotated[AltitudeStep | AltitudeRamp, Field(discriminator="type")]
-
-
-def _segments_table(segments: tuple | list, key: str, scale: float) -> np.ndarray:
-    rows = []
-    for seg in segments:
-        delta = getattr(seg, key) * scale
-        if seg.type == "step":
-            rows.append((seg.time_s, seg.time_s, delta))
-        else:
-            rows.append((seg.start_s, seg.end_s, delta))
-    return np.array(rows, dtype=np.float64).reshape(len(rows), 3)
-
-
-def _evaluate(table: np.ndarray, t: Any) -> np.ndarray:
-    t = np.asarray(t, dtype=np.float64)
-    out = np.zeros_like(t)
-    for start, end, delta in table:
-        if end > start:
-            out = out + delta * np.clip((t - start) / (end - start), 0.0, 1.0)
-        else:
-            out = out + delta * (t >= start)
-    return out
+_DELTA = {"velocity": ("delta_m_s", 1.0), "alpha": ("delta_deg", DEG), "altitude": ("delta_m", 1.0)}
+"""Each channel's delta field and its factor to SI (m/s, rad, m)."""
 
 
 class Commands(_Model):
@@ -218,7 +193,8 @@ class Commands(_Model):
 
     Each channel's command is ``trim value + sum of its segments``; a step applies for ``t >= time_s``, a
     ramp rises linearly from ``start_s`` to ``end_s`` and holds its ``delta`` after. Segments may overlap
-    (they add), which makes sequences of steps and ramps.
+    (they add), which makes sequences of steps and ramps. :meth:`profile` encodes them for the kernels
+    (:mod:`ahv.sim.commands`, the one encoding).
 
     Parameters
     ----------
@@ -239,8 +215,8 @@ class Commands(_Model):
     altitude: tuple[AltitudeSegment, ...] = ()
     prefilter_time_constant_s: float = Field(0.0, ge=0.0)
 
-    def segment_table(self, channel: Literal["velocity", "alpha", "altitude"]) -> np.ndarray:
-        """The segments of one channel as an ``(n, 3)`` float array for compiled kernels.
+    def profile(self, channel: Literal["velocity", "alpha", "altitude"]) -> np.ndarray:
+        """One channel's segments as rows ``(kind, t0, t1, delta)`` for :func:`ahv.sim.commands.command_at`.
 
         Parameters
         ----------
@@ -249,37 +225,25 @@ class Commands(_Model):
 
         Returns
         -------
-        ndarray, shape (n, 3)
-            Rows ``(start_s, end_s, delta)`` with ``delta`` in SI (m/s, rad, m); a step has
-            ``start_s == end_s``.
+        ndarray, shape (n, 4)
+            Rows ``(kind, t0, t1, delta)``, ``delta`` in SI (m/s, rad, m); a step has ``t0 == t1``.
         """
-        if channel == "velocity":
-            return _segments_table(self.velocity, "delta_m_s", 1.0)
-        if channel == "alpha":
-            return _segments_table(self.alpha, "delta_deg", DEG)
-        if channel == "altitude":
-            return _segments_table(self.altitude, "delta_m", 1.0)
-        raise ConfigError(f"channel={channel!r} must be 'velocity', 'alpha' or 'altitude'")
+        if channel not in _DELTA:
+            raise ConfigError(f"channel={channel!r} must be 'velocity', 'alpha' or 'altitude'")
+        key, scale = _DELTA[channel]
+        return profile_rows(getattr(self, channel), key, scale)
 
     def velocity_offset_m_s(self, t: Any) -> np.ndarray:
         """Velocity command offset from trim [m/s] at time(s) ``t`` [s] (before any prefilter)."""
-        return _evaluate(self.segment_table("velocity"), t)
+        return evaluate(self.profile("velocity"), t)
 
     def alpha_offset_rad(self, t: Any) -> np.ndarray:
         """Angle-of-attack command offset from trim [rad] at time(s) ``t`` [s] (before any prefilter)."""
-        return _evaluate(self.segment_table("alpha"), t)
+        return evaluate(self.profile("alpha"), t)
 
     def altitude_offset_m(self, t: Any) -> np.ndarray:
         """Altitude command offset from trim [m] at time(s) ``t`` [s] (before any prefilter)."""
-        return _evaluate(self.segment_table("altitude"), t)
-
-
-# --- controller ---------------------------------------------------------------------------------------------
-ControllerSpec = Annotated[
-    PTSMCConfig | PTSMCPlusConfig | LQRConfig | PythonControllerConfig, Field(discriminator="type")
-]
-"""A scenario's ``[controller]`` table: its ``type`` (default ``"ptsmc"``, the paper's) selects the model."""
-CONTROLLER_TYPES = ("ptsmc", "ptsmc_plus", "lqr", "python")
+        return evaluate(self.profile("altitude"), t)
 
 
 # --- perturbation and disturbance ---------------------------------------------------------------------------
@@ -338,6 +302,10 @@ class Plant(_Model):
     def active(self) -> bool:
         """True when any factor differs from 1."""
         return (self.mass_factor, self.inertia_factor, self.density_factor) != (1.0, 1.0, 1.0)
+
+    def factors(self) -> PlantFactors:
+        """These factors for :class:`ahv.dynamics.DynamicModel`."""
+        return PlantFactors(self.mass_factor, self.inertia_factor, self.density_factor)
 
 
 class Actuators(_Model):
@@ -477,8 +445,9 @@ class Scenario(_Model):
             )
         if self.duration_s < self.dt_s:
             raise ValueError(f"duration_s={self.duration_s:g} must be >= dt_s={self.dt_s:g}")
-        if self.controller.type == "ptsmc_plus":
-            check_scenario(self)
+        check = getattr(self.controller, "check_scenario", None)
+        if check is not None:  # what a controller cannot fly as configured (e.g. ptsmc_plus's envelope)
+            check(self)
         return self
 
     @property

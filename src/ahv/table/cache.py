@@ -82,6 +82,35 @@ def cached_table(
     grid = resolve_grid(grid)
     key = table_cache_key(model, grid)
     path = _cache_dir(cache_dir) / f"force_table_{key[:32]}.nc"
+    opened = _OPENED.get((str(path), key))
+    if opened is not None and opened[0] == _file_state(path):  # opened before, the file untouched since
+        return opened[1]
+    table = _open_or_build(model, grid, key, path, progress)
+    if len(_OPENED) >= _OPENED_MAX:
+        _OPENED.pop(next(iter(_OPENED)))
+    _OPENED[(str(path), key)] = (_file_state(path), table)
+    return table
+
+
+_OPENED: dict[tuple[str, str], tuple[tuple[int, int] | None, ForceTable]] = {}
+_OPENED_MAX = 4
+"""Tables :func:`cached_table` has opened in this process, by (file, key), with the file's state then: a
+script that simulates many times opens (maps and checks, ~0.2 s for the default table) the cached file
+once. Choice: a handful (a process uses the first-principles and perhaps a calibrated plant's table);
+memory-mapped, so they cost address space, not RAM."""
+
+
+def _file_state(path: Path) -> tuple[int, int] | None:
+    """(mtime in ns, size) of a file, None when it is gone: a rewritten cache file is opened again."""
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    return st.st_mtime_ns, st.st_size
+
+
+def _open_or_build(model: ForceModel, grid: TableGrid, key: str, path: Path, progress: bool) -> ForceTable:
+    """The cached table at ``path`` (its raw copy memory-mapped), or a new one built and cached."""
     fast = path.with_suffix(".npy")
     if path.exists():
         try:
@@ -96,7 +125,7 @@ def cached_table(
             warnings.warn(
                 f"cached force table {str(path)!r} is unusable and will be rebuilt: {exc}",
                 TableCacheWarning,
-                stacklevel=2,
+                stacklevel=3,
             )
     table = build_table(model, grid, progress=progress)
     table.attrs["cache_key"] = key

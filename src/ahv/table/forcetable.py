@@ -39,10 +39,11 @@ from ahv.table.grid import (
     N_OUT,
     OUTPUT_UNITS,
     OUTPUT_VARIABLES,
+    POLICY_ERROR,
     TableGrid,
     policy_flag,
 )
-from ahv.table.kernels import choke_lookup_kernel, locate, rigid_slice_data, table_lookup_kernel
+from ahv.table.kernels import TableArrays, choke_lookup_kernel, locate, new_corner_cache, table_lookup_kernel
 from ahv.units import DEG, PER_DEG
 
 SCHEMA_VERSION = "2"
@@ -164,6 +165,7 @@ class ForceTable:
         for arr in (self.data, self.status, self.start, self.step, self.n, self.choke, self._kernel_choke,
                     self._kernel_step):  # fmt: skip
             arr.setflags(write=False)
+        self._arrays = TableArrays(self.start, self._kernel_step, self.n, self.data, self._kernel_choke)
 
     axis_names = AXIS_NAMES
     output_names = OUTPUT_NAMES
@@ -189,7 +191,7 @@ class ForceTable:
         for k in (3, 4):
             start[k], stop[k], n[k] = 0.0, 1.0, 2
         grid = TableGrid(tuple(start), tuple(stop), tuple(n))
-        data = rigid_slice_data(self.start, self.step, self.n, self.data, np.array(grid.n, dtype=np.int64))
+        data = self._values_at_eta_zero()
         choke = None
         status = np.where(np.isnan(data).any(axis=1), CHOKED, OK).astype(np.int8)
         if self.choke.size:
@@ -211,9 +213,40 @@ class ForceTable:
         self._rigid_slice = sliced
         return sliced
 
+    def _values_at_eta_zero(self) -> np.ndarray:
+        """Node data of :meth:`rigid_slice`: the multilinear value at eta = 0 at every (h, M, a, de, phi)
+        node, repeated over the slice's four (eta_f, eta_a) nodes.
+
+        At a node of the other five axes only the four (eta_f, eta_a) corners around eta = 0 carry weight, so
+        each value is their bilinear combination, summed in the order of the lookup's corner sum (the same
+        value as a lookup there); a NaN corner of non-zero weight makes the row NaN, as a lookup reports it
+        choked. NumPy, not a kernel: it runs once per table, and compiling it cost a first run ~4 s.
+        """
+        g = self.grid
+        shape = (g.n[0], g.n[1], g.n[2], 2, 2, g.n[5], g.n[6], N_OUT)
+        (i3, t3, st3), (i4, t4, st4) = self._locate(3, 0.0, POLICY_ERROR), self._locate(4, 0.0, POLICY_ERROR)
+        if st3 != OK or st4 != OK:  # eta = 0 outside the table: no rigid slice values
+            return np.full((math.prod(shape[:-1]), N_OUT), np.nan)
+        nodes = self.data.reshape(*g.shape, N_OUT)
+        acc = np.zeros((g.n[0], g.n[1], g.n[2], g.n[5], g.n[6], N_OUT))
+        choked = np.zeros(acc.shape[:-1], dtype=bool)
+        for b3 in range(2):
+            w3 = t3 if b3 else 1.0 - t3
+            for b4 in range(2):
+                w = w3 * (t4 if b4 else 1.0 - t4)
+                if w == 0.0:
+                    continue
+                corner = nodes[:, :, :, i3 + b3, i4 + b4]
+                choked |= np.isnan(corner).any(axis=-1)
+                acc += w * corner
+        acc[choked] = np.nan
+        out = np.broadcast_to(acc[:, :, :, None, None], shape)
+        return np.ascontiguousarray(out).reshape(-1, N_OUT)
+
     @property
-    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``(start, step, n, data, choke)``: the arguments of :func:`table_lookup_kernel` after the state.
+    def kernel_arrays(self) -> TableArrays:
+        """The :class:`~ahv.table.kernels.TableArrays` bundle ``(start, step, n, data, choke)`` that the
+        lookup kernels take (:func:`table_lookup_kernel`, :func:`choke_lookup_kernel`, ...).
 
         ``step`` is :attr:`step` followed by its reciprocals (:func:`~ahv.table.kernels.inverse_step`) and
         each axis's extrapolation margin in steps (:func:`~ahv.table.kernels.extrapolation`; the eta axes'
@@ -222,7 +255,7 @@ class ForceTable:
         its lowest node's index (the smallest of its 16 corners; -inf where a corner is NaN), with which the
         lookup kernels skip the interpolation of the limit for a Phi below it.
         """
-        return self.start, self._kernel_step, self.n, self.data, self._kernel_choke
+        return self._arrays
 
     def lookup(
         self,
@@ -271,7 +304,8 @@ class ForceTable:
         flag = policy_flag(policy)
         state = (altitude_m, velocity_m_s, alpha, eta_f, eta_a, delta_e, phi)
         args = tuple(float(x) for x in state)
-        *out, status = table_lookup_kernel(*args, *self.kernel_arrays, flag)
+        # through a corner cache: the one compiled variant of the lookup, as in the closed loop (one compile)
+        *out, status = table_lookup_kernel(*args, self._arrays, flag, new_corner_cache())
         if status != OK:
             self._raise(status, args, flag)
         return Forces(*out)
@@ -318,7 +352,7 @@ class ForceTable:
             )
         flag = policy_flag(policy)
         args = tuple(float(x) for x in (altitude_m, velocity_m_s, alpha, eta_f))
-        pc, status = choke_lookup_kernel(*args, self.start, self._kernel_step, self.n, self.choke, flag)
+        pc, status = choke_lookup_kernel(*args, self._arrays, flag)
         if status == OK:
             return float(pc)
         state = (*args, self.grid.start[4], self.grid.start[5] * DEG, self.grid.start[6])
@@ -412,9 +446,7 @@ class ForceTable:
                 valid_range=(Z_MIN_M, Z_MAX_M),
             )
         if status == CHOKED and self.choke.size:
-            limit, st = choke_lookup_kernel(
-                *state[:4], self.start, self._kernel_step, self.n, self.choke, flag
-            )
+            limit, st = choke_lookup_kernel(*state[:4], self._arrays, flag)
             if st == OK and state[6] >= limit:
                 raise ThermalChokingError(
                     f"{function}: phi={state[6]:.6g} is at or above the thermal-choking limit "

@@ -1,11 +1,12 @@
 """Compiled lookup kernels of the force table: locate, the corner sums (multilinear, with pressure-scaled
-altitude weights), the thermal-choking limit, the corner cache, the design lookup and the eta = 0 slice (the
-lookup policy of :mod:`ahv.table`).
+altitude weights), the thermal-choking limit, the corner cache and the design lookup (the lookup policy of
+:mod:`ahv.table`); the bundle they take, :class:`TableArrays`.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -21,6 +22,35 @@ from ahv.errors import (
 )
 from ahv.table.grid import EDGE_TOL, N_AXES, N_CORNERS, N_OUT, POLICY_CLIP, POLICY_ERROR
 from ahv.units import PER_DEG
+
+
+class TableArrays(NamedTuple):
+    """The arrays of a force table that its lookup kernels read: the one bundle compiled code passes around
+    (built only by :attr:`ahv.table.ForceTable.kernel_arrays`; the direct forces are
+    :class:`ahv.forces.model.DirectForces`).
+
+    Attributes
+    ----------
+    start : ndarray of float64, shape (7,)
+        First node of each axis of :data:`ahv.table.AXIS_NAMES` [axis units].
+    step : ndarray of float64, shape (7,), (14,) or (21,)
+        The axis spacings, optionally followed by their reciprocals (:func:`inverse_step`) and each axis's
+        extrapolation margin in steps (:func:`extrapolation`).
+    n : ndarray of int64, shape (7,)
+        Nodes per axis.
+    data : ndarray of float64, shape (prod(n), 6), C-contiguous
+        Node values, flat index in C order of the axes.
+    choke : ndarray of float64, shape (m,), (2 m,) or (0,), m = n[0] n[1] n[2] n[3]
+        The thermal-choking limit at the (altitude, Mach, alpha, eta_f) nodes, optionally followed by a lower
+        bound per cell (:func:`_at_or_above_limit`); empty for a table without it (schema 1).
+    """
+
+    start: np.ndarray
+    step: np.ndarray
+    n: np.ndarray
+    data: np.ndarray
+    choke: np.ndarray
+
 
 ALTITUDE_SCALE_M = 6500.0
 """Pressure scale height H0 [m] of the altitude weights (:func:`altitude_weights`).
@@ -120,48 +150,6 @@ def _cell_weights(cache, k, t0, t1, step):
     u0, w0 = altitude_weights(t0, step[0], cache[k + 2])
     u1, w1 = mach_weights(t1, cache[k], cache[k + 1])
     return u0, w0, u1, w1
-
-
-@kernel(allocates=True)
-def rigid_slice_data(start, step, n, data, n_out):
-    """Node data of :meth:`ForceTable.rigid_slice`: the multilinear value at eta = 0 at every (h, M, a, de,
-    phi) node.
-
-    At a node of the other five axes only the four (eta_f, eta_a) corners around eta = 0 carry weight, so
-    each value is their bilinear combination, summed in the order of :func:`_corner_sum` (the same value as
-    a lookup there); a NaN corner of non-zero weight makes the row NaN, as a lookup reports it choked.
-    """
-    out = np.full((n_out[0] * n_out[1] * n_out[2] * 4 * n_out[5] * n_out[6], N_OUT), np.nan)
-    i3, t3, st3 = locate(0.0, start[3], inverse_step(step, 3), n[3], POLICY_ERROR)
-    i4, t4, st4 = locate(0.0, start[4], inverse_step(step, 4), n[4], POLICY_ERROR)
-    if st3 != OK or st4 != OK:  # eta = 0 outside the table: no rigid slice values
-        return out
-    k0, k1, k2, k3, k4, k5 = node_strides(n)
-    acc = np.empty(N_OUT)
-    row = 0
-    for i0 in range(n[0]):
-        for i1 in range(n[1]):
-            for i2 in range(n[2]):
-                for _ in range(4):  # (eta_f, eta_a) nodes (0,0), (0,1), (1,0), (1,1): the same values
-                    for i5 in range(n[5]):
-                        for i6 in range(n[6]):
-                            node = i0 * k0 + i1 * k1 + i2 * k2 + i3 * k3 + i4 * k4 + i5 * k5 + i6
-                            acc[:] = 0.0
-                            choked = False
-                            for b3 in range(2):
-                                w3 = t3 if b3 else 1.0 - t3
-                                for b4 in range(2):
-                                    w = w3 * (t4 if b4 else 1.0 - t4)
-                                    if w == 0.0:
-                                        continue
-                                    r = node + b3 * k3 + b4 * k4
-                                    for j in range(N_OUT):
-                                        choked |= math.isnan(data[r, j])
-                                        acc[j] += w * data[r, j]
-                            if not choked:
-                                out[row] = acc
-                            row += 1
-    return out
 
 
 @kernel(inline=True)
@@ -309,15 +297,15 @@ def _choke_sum_careful(o, c1, c2, c3, t0, t1, t2, t3, choke):
 
 
 @kernel
-def choke_lookup_kernel(h, v, alpha, eta_f, start, step, n, choke, policy=POLICY_ERROR):
+def choke_lookup_kernel(h, v, alpha, eta_f, tab, policy=POLICY_ERROR):
     """Thermal-choking limit Phi_choke at a flight state from the table (compiled; never raises).
 
     Parameters
     ----------
     h, v, alpha, eta_f : float
         Altitude [m], airspeed [m/s], angle of attack [rad], fore-beam coordinate [kg^0.5 m^0.5].
-    start, step, n, choke, policy
-        As :func:`table_lookup_kernel`.
+    tab, policy
+        As :func:`table_lookup_kernel` (its ``data`` is not read).
 
     Returns
     -------
@@ -332,6 +320,7 @@ def choke_lookup_kernel(h, v, alpha, eta_f, start, step, n, choke, policy=POLICY
     nan = np.nan
     if not (math.isfinite(h) and math.isfinite(v) and math.isfinite(alpha) and math.isfinite(eta_f)):
         return nan, NONFINITE
+    start, step, n, choke = tab.start, tab.step, tab.n, tab.choke
     i0, i1, i2, i3, t0, t1, t2, t3, st = locate_flight(h, v, alpha, eta_f, start, step, n, policy)
     if st != OK:
         return nan, st
@@ -346,9 +335,7 @@ def choke_lookup_kernel(h, v, alpha, eta_f, start, step, n, choke, policy=POLICY
 # The lookup kernels from here on allocate nothing, like every per-step kernel of a simulation; the
 # interpolation sums may contract FMAs (ahv._jit).
 @kernel(contract=True)
-def table_lookup_kernel(
-    h, v, alpha, eta_f, eta_a, delta_e, phi, start, step, n, data, choke, policy=POLICY_ERROR, cache=None
-):  # fmt: skip
+def table_lookup_kernel(h, v, alpha, eta_f, eta_a, delta_e, phi, tab, policy=POLICY_ERROR, cache=None):
     """Multilinear lookup of the six forces at one state (compiled; never raises).
 
     Parameters
@@ -363,17 +350,8 @@ def table_lookup_kernel(
         Beam-mode generalised coordinates [kg^0.5 m^0.5].
     phi : float
         Fuel equivalence ratio [-].
-    start, step : ndarray of float64, shape (7,); ``step`` (7,) or (14,)
-        First node and spacing of each axis of :data:`AXIS_NAMES` [axis units]; ``step`` optionally followed
-        by the reciprocals of the spacings (:attr:`ForceTable.kernel_arrays`, :func:`inverse_step`).
-    n : ndarray of int64, shape (7,)
-        Nodes per axis.
-    data : ndarray of float64, shape (prod(n), 6), C-contiguous
-        Node values, flat index in C order of the axes.
-    choke : ndarray of float64, shape (m,), (2 m,) or (0,), m = n[0] n[1] n[2] n[3]
-        The thermal-choking limit Phi_choke at the (altitude, Mach, alpha, eta_f) nodes, C order, optionally
-        followed by a lower bound per cell (:attr:`ForceTable.kernel_arrays`); empty for a table without
-        it (schema 1: choking read from the NaN nodes).
+    tab : TableArrays
+        The table (:attr:`ForceTable.kernel_arrays`).
     policy : int
         :data:`POLICY_ERROR` (default) or :data:`POLICY_CLIP`.
     cache : ndarray of float64, shape (CORNER_CACHE_SIZE,), optional
@@ -405,6 +383,7 @@ def table_lookup_kernel(
         and math.isfinite(eta_a) and math.isfinite(delta_e) and math.isfinite(phi)
     ):  # fmt: skip
         return nan, nan, nan, nan, nan, nan, NONFINITE
+    start, step, n, data, choke = tab.start, tab.step, tab.n, tab.data, tab.choke
     i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, st = locate_state(
         h, v, alpha, eta_f, eta_a, start, step, n, policy
     )
@@ -486,7 +465,7 @@ def _cached_corner_sum(i0, i1, i2, i3, i4, i5, i6, t0, t1, t2, t3, t4, t5, t6, s
 
 
 @kernel
-def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, choke, policy, out, cache=None):
+def design_lookup_kernel(h, v, alpha, delta_e, phi, tab, policy, out, cache=None):
     """Lift, drag, moment and thrust at eta_f = eta_a = 0 for four inputs, sharing one locate.
 
     The controller's rigid design model (paper Section 4) needs the forces at (delta_e, phi), (0, phi),
@@ -499,7 +478,7 @@ def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, choke,
     ----------
     h, v, alpha, delta_e, phi : float
         As :func:`table_lookup_kernel`.
-    start, step, n, data, choke, policy
+    tab, policy
         As :func:`table_lookup_kernel`.
     out : ndarray (4, 4)
         Receives rows (delta_e, phi), (0, phi), (delta_e, 0), (0, 0) of (lift, drag, moment, thrust).
@@ -519,6 +498,7 @@ def design_lookup_kernel(h, v, alpha, delta_e, phi, start, step, n, data, choke,
         and math.isfinite(phi)
     ):  # fmt: skip
         return NONFINITE
+    start, step, n, data, choke = tab.start, tab.step, tab.n, tab.data, tab.choke
     i0, i1, i2, i3, i4, t0, t1, t2, t3, t4, st = locate_state(h, v, alpha, 0.0, 0.0, start, step, n, policy)
     if st != OK:
         return st
