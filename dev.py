@@ -5,14 +5,14 @@
     python dev.py test   # create .venv, install ahv[test], run ruff (lint + format) and all the tests
 
 Both are idempotent: the virtual environment in ``.venv`` is created once and reused; pip skips what is
-already installed. Extra arguments after ``run`` go to the ``ahv`` command; after ``test``, to pytest.
+already installed. Extra arguments after ``run`` go to the ``ahv`` command; after ``test``, to pytest. The
+compiled kernels go to ahv's own numba cache (``ahv._numba_cache``: keyed by ahv's version, its source hash
+and numba's version), which the ``ahv`` command in ``.venv`` shares.
 """
 
 from __future__ import annotations
 
-import hashlib
 import os
-import shutil
 import subprocess
 import sys
 import venv
@@ -27,27 +27,9 @@ PY = BIN / ("python.exe" if os.name == "nt" else "python")
 MAIN_JOB = ["reproduce"]
 
 
-def numba_cache_env() -> dict[str, str]:
-    """Environment with a numba cache keyed by the source tree's content.
-
-    numba's ``cache=True`` notices edits to the file that defines a function, not to the kernels it calls
-    from other modules; a cache per source hash can never serve stale machine code.
-    """
-    digest = hashlib.sha256()
-    for path in sorted((ROOT / "src").rglob("*.py")):
-        digest.update(path.read_bytes())
-    base = ROOT / ".numba_cache"
-    current = base / digest.hexdigest()[:16]
-    if base.exists():
-        for old in base.iterdir():
-            if old != current:
-                shutil.rmtree(old, ignore_errors=True)
-    return {**os.environ, "NUMBA_CACHE_DIR": str(current)}
-
-
 def sh(*cmd: str | Path) -> None:
     print("+", " ".join(str(c) for c in cmd), flush=True)
-    rc = subprocess.call([str(c) for c in cmd], cwd=ROOT, env=numba_cache_env())
+    rc = subprocess.call([str(c) for c in cmd], cwd=ROOT)
     if rc != 0:
         sys.exit(rc)
 

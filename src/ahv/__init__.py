@@ -17,3 +17,7 @@ except PackageNotFoundError:  # running from a source tree without installation
     __version__ = "0.0.0+unknown"
 
 __all__ = ["__version__"]
+
+from ahv import _numba_cache  # noqa: E402 - needs __version__; before any kernel module is imported
+
+_numba_cache.configure()
