@@ -97,3 +97,21 @@ def test_model_notes_have_every_cited_section():
     missing = sorted(c for c in cited if c not in headings | questions)
     assert cited, "no citation found: the pattern is wrong"
     assert not missing, f"cited but not in docs/model-notes.md: {missing}"
+
+
+def test_every_document_a_source_file_cites_exists():
+    """A docstring or comment that sends the reader to ``docs/x.md`` (or ``x.md``) names a file of the
+    repository (issue 22: five modules cited an "ARCHITECTURE.md" the repository did not have)."""
+    cited: dict[str, str] = {}
+    for path in _files():
+        if path.suffix != ".py" or ROOT / "src" not in path.parents:
+            continue
+        for name in re.findall(r"[A-Za-z_./-]*[A-Za-z_-]+\.md\b", _text(path) or ""):
+            cited.setdefault(name, str(path.relative_to(ROOT)))
+    assert cited, "no citation found: the pattern is wrong"
+    missing = [
+        f"{where}: {name}"
+        for name, where in sorted(cited.items())
+        if not any((ROOT / p).exists() for p in (name, Path(name).name, Path("docs") / Path(name).name))
+    ]
+    assert not missing, "\n".join(missing)

@@ -7,6 +7,7 @@ import os
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from ahv.errors import OutputPathError
 
@@ -75,3 +76,16 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[str], None], *, 
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def save_figure(fig: Any, path: str | os.PathLike[str], dpi: int = 100) -> Path:
+    """Write a matplotlib figure as PNG through :func:`atomic_write` (never a half-written file), then clear
+    it (its memory is released). Returns ``path``."""
+
+    def write(tmp: str) -> None:
+        fig.savefig(tmp, dpi=dpi, format="png")
+
+    try:
+        return atomic_write(path, write)
+    finally:
+        fig.clear()

@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ahv.fileio import save_figure
+
 __all__ = ["PANELS", "PAPER_POINTS", "REASON_COLOURS", "plot_envelope"]
 
 PAPER_POINTS: tuple[tuple[str, float, float], ...] = (
@@ -175,10 +177,4 @@ def plot_envelope(
             f"{n_trim} of {reasons.size} points trim"
         )
     fig.suptitle(title)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    try:
-        fig.savefig(path, dpi=dpi, format="png")
-    finally:
-        fig.clear()
-    return path
+    return save_figure(fig, path, dpi)

@@ -147,15 +147,7 @@ class RunJournal:
             with open(tmp, "wb") as fh:
                 np.savez(fh, **arrays)
 
-        path = self._path(outcome.index)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=self.dir)
-        os.close(fd)
-        try:
-            write(tmp)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        atomic_write(self._path(outcome.index), write)
 
     def read(self, index: int) -> dict[str, Any]:
         """The record of run ``index``: status, message, t, data, metrics (dict), wall_time_s, worker,

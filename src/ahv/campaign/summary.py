@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from ahv.errors import ConfigError
+from ahv.fileio import atomic_write, save_figure
 from ahv.units import DEG
 
 __all__ = ["summarize"]
@@ -340,9 +341,7 @@ def _campaign(text: str) -> Any:
 
 
 def _write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
+    atomic_write(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
 
 
 def _ranks(x: np.ndarray) -> np.ndarray:
@@ -383,13 +382,7 @@ def _margins(fig, w: float, h: float, left: float = 0.8, bottom: float = 0.6, to
 
 
 def _save(fig, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.tmp.png")
-    try:
-        fig.savefig(tmp, dpi=100, format="png")
-        os.replace(tmp, path)
-    finally:
-        fig.clear()
+    save_figure(fig, path, dpi=100)
 
 
 def _plots(out: Path, d: dict, env: dict, bounds: dict, stats: dict) -> dict[str, str]:

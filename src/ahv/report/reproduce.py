@@ -37,7 +37,6 @@ import math
 import os
 import platform
 import signal
-import subprocess
 import tempfile
 import threading
 import time
@@ -260,27 +259,14 @@ def count_marks(summary: dict) -> dict[str, dict[str, int]]:
 
 
 # --- provenance ---------------------------------------------------------------------------------------------
-def _git_dirty() -> bool | None:
-    try:
-        out = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=Path(__file__).parent,
-            capture_output=True,
-            text=True,
-            timeout=5,
-        )
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return bool(out.stdout.strip()) if out.returncode == 0 else None
-
-
 def _provenance(ctx: _Context, command: Sequence[str] | None) -> dict[str, Any]:
+    from ahv.provenance import git_dirty
     from ahv.sim.results import provenance
 
     fm = ctx.force_model
     prov = provenance()
     prov |= {
-        "git_dirty": _git_dirty(),
+        "git_dirty": git_dirty(),
         "python": platform.python_version(),
         "platform": platform.platform(),
         "cpu_count": os.cpu_count() or 0,

@@ -62,13 +62,9 @@ def _new_figure(width_in: float, height_in: float) -> Any:
 
 
 def _save(fig: Any, path: str | os.PathLike[str], dpi: int) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    try:
-        fig.savefig(path, dpi=dpi, format="png")
-    finally:
-        fig.clear()
-    return path
+    from ahv.fileio import save_figure
+
+    return save_figure(fig, path, dpi)
 
 
 def _suptitle(result: SimResult, what: str) -> str:
