@@ -1,0 +1,80 @@
+"""A new user's first run and every later one: ``ahv simulate fig3 --no-plot`` as a whole process.
+
+Measured in one run, each in a fresh process (the default force table already cached; it is built once per
+machine, ``ahv table build``):
+
+* ``cold_s``: with an empty numba cache (a temporary ``NUMBA_CACHE_DIR``): everything the run needs is
+  compiled (the issue's target: <= 30 s on 2 cores);
+* ``warm_s``: with ahv's own cache warm (best of 3), against ``import_numba_numpy_s``, ``python -c "import
+  numba, numpy"`` (best of 3) -- ``warm_over_import`` is their ratio (target <= 2);
+* ``sweep``: ten ``simulate(load_scenario("fig3"))`` calls in one process without passing a table
+  (the table opened once, ``ahv.table.cached_table``) against the same with the table passed in: the
+  slowest call over the kernel's speed (target: within 10 %).
+
+Prints one JSON line.
+
+    .venv/bin/python benchmarks/bench_first_run.py            # ~1 min
+    .venv/bin/python benchmarks/bench_first_run.py --no-cold  # the warm numbers only
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+CLI = [sys.executable, "-m", "ahv", "simulate", "fig3", "--no-plot"]
+SWEEP = """
+import json, time
+from ahv.sim.scenario import load_scenario
+from ahv.sim.simulate import simulate
+from ahv.table import cached_table
+from ahv.forces.model import ForceModel
+s = load_scenario("fig3")
+simulate(s)  # warm: kernels loaded, table opened, trim memoised
+table = cached_table(ForceModel(), progress=False)
+passed = [simulate(s, table=table).info["wall_time_s"] for _ in range(10)]
+alone = [simulate(s).info["wall_time_s"] for _ in range(10)]
+print(json.dumps({"with_table_s": passed, "without_table_s": alone}))
+"""
+
+
+def _time(cmd: list[str], env: dict[str, str], cwd: str) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, env=env, cwd=cwd, check=True, capture_output=True)
+    return time.perf_counter() - t0
+
+
+def main(cold: bool = True) -> dict:
+    env = dict(os.environ)
+    with tempfile.TemporaryDirectory(prefix="ahv-first-run-") as tmp:
+        out: dict = {}
+        warm_cmd = [*CLI, "--out", os.path.join(tmp, "warm")]
+        _time(warm_cmd, env, tmp)  # warm ahv's own cache (compiles only if it is cold)
+        if cold:
+            cold_env = env | {"NUMBA_CACHE_DIR": os.path.join(tmp, "numba")}
+            out["cold_s"] = round(_time([*CLI, "--out", os.path.join(tmp, "cold")], cold_env, tmp), 2)
+        out["warm_s"] = round(min(_time(warm_cmd, env, tmp) for _ in range(3)), 3)
+        imports = [sys.executable, "-c", "import numba, numpy"]
+        out["import_numba_numpy_s"] = round(min(_time(imports, env, tmp) for _ in range(3)), 3)
+        out["warm_over_import"] = round(out["warm_s"] / out["import_numba_numpy_s"], 2)
+        sweep = subprocess.run([sys.executable, "-c", SWEEP], env=env, cwd=tmp, check=True,
+                               capture_output=True, text=True)  # fmt: skip
+        calls = json.loads(sweep.stdout.strip().splitlines()[-1])
+        kernel = min(calls["with_table_s"])
+        out["sweep"] = {
+            "with_table_best_s": round(kernel, 4),
+            "without_table_worst_s": round(max(calls["without_table_s"]), 4),
+            "worst_over_kernel": round(max(calls["without_table_s"]) / kernel, 3),
+        }
+        out["targets"] = {"cold_s": 30.0, "warm_over_import": 2.0, "worst_over_kernel": 1.1}
+        out["load_average"] = round(os.getloadavg()[0], 2)
+    print(json.dumps(out))
+    return out
+
+
+if __name__ == "__main__":
+    main(cold="--no-cold" not in sys.argv[1:])
