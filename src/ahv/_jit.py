@@ -64,6 +64,7 @@ def kernel_options(
     reassoc: bool = False,
     inline: bool = False,
     parallel: bool = False,
+    releases_gil: bool = False,
     cache: bool = True,
 ) -> dict[str, Any]:
     """The explicit ``numba.njit`` keyword arguments for a kernel (see the module docstring).
@@ -78,6 +79,9 @@ def kernel_options(
         Inline into each caller's numba IR (``inline="always"``); the caller's flags then apply.
     parallel : bool
         ``prange`` loops run on numba's thread pool (implies ``allocates``).
+    releases_gil : bool
+        Release the GIL while the kernel runs (``nogil``), so that Python threads run it in parallel
+        (``ahv.gym``'s batched environment: numba's ``prange`` does not take tuples of arrays).
     cache : bool
         Cache the machine code on disk (False for generated source, which numba cannot cache).
     """
@@ -92,6 +96,8 @@ def kernel_options(
         options["inline"] = "always"
     if parallel:
         options["parallel"] = True
+    if releases_gil:
+        options["nogil"] = True
     return options
 
 

@@ -66,6 +66,7 @@ of the file are ignored. Shipped calibrations live in ``ahv/data/calibrations/``
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import os
 import tomllib
@@ -366,8 +367,15 @@ def table_calibration(table: Any) -> Calibration | None:
     text = (getattr(table, "attrs", None) or {}).get("vehicle_toml")
     if not text:
         return None
+    return _parsed_calibration(str(text))
+
+
+@functools.lru_cache(maxsize=16)
+def _parsed_calibration(vehicle_toml: str) -> Calibration | None:
+    """The calibration of a table's ``vehicle_toml`` text (parsed once per text: every simulation on a
+    table checks it)."""
     try:
-        data = tomllib.loads(str(text))
+        data = tomllib.loads(vehicle_toml)
     except tomllib.TOMLDecodeError:
         return None
     return Calibration.from_dict(data.get("calibration", {}), "force table")

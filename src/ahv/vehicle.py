@@ -447,8 +447,13 @@ class Vehicle:
         return tomli_w.dumps(self.to_dict())
 
     def hash(self) -> str:
-        """SHA-256 hex digest of :meth:`to_toml_string` (stable across runs and platforms)."""
-        return hashlib.sha256(self.to_toml_string().encode("utf-8")).hexdigest()
+        """SHA-256 hex digest of :meth:`to_toml_string` (stable across runs and platforms); computed once per
+        vehicle (it is frozen), since every simulation's trim memo and table check asks for it."""
+        cached = self.__dict__.get("_hash")
+        if cached is None:
+            cached = hashlib.sha256(self.to_toml_string().encode("utf-8")).hexdigest()
+            object.__setattr__(self, "_hash", cached)
+        return cached
 
     def to_toml(self, path: str | os.PathLike[str]) -> None:
         """Write the vehicle to a TOML file (canonical text after a comment header)."""

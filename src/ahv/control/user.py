@@ -9,6 +9,7 @@ constructor that rejects the parameters) is one :class:`~ahv.errors.ConfigError`
 
 from __future__ import annotations
 
+import functools
 import importlib
 import importlib.util
 import inspect
@@ -93,8 +94,23 @@ def load_object(spec: str, base_dir: Path | None = None) -> type:
 
 def _positional(method: Any) -> int | None:
     """Number of positional parameters of a bound method (None when it takes *args)."""
+    func = getattr(method, "__func__", None)
+    if func is not None and getattr(method, "__self__", None) is not None:  # a plain method: once per class
+        n = _positional_of(func)
+        return None if n is None else n - 1
+    return _count_positional(method)
+
+
+@functools.lru_cache(maxsize=256)
+def _positional_of(func: Any) -> int | None:
+    """:func:`_count_positional` of a function (``self`` counted), memoised: an environment or a sweep
+    builds a loop with the same controller class thousands of times."""
+    return _count_positional(func)
+
+
+def _count_positional(fn: Any) -> int | None:
     try:
-        params = inspect.signature(method).parameters.values()
+        params = inspect.signature(fn).parameters.values()
     except (TypeError, ValueError):
         return None
     if any(p.kind is inspect.Parameter.VAR_POSITIONAL for p in params):
