@@ -29,7 +29,7 @@ import sys
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -76,7 +76,7 @@ from ahv.sim.closed_loop import (
 from ahv.sim.commands import command_at
 from ahv.units import DEG
 
-__all__ = ["ClosedLoop", "LoopStatus", "Snapshot", "build_controller"]
+__all__ = ["ClosedLoop", "LoopBundles", "LoopStatus", "Snapshot", "build_controller"]
 
 USER_ERROR = -100
 """Status of a run ended by a plain-Python controller that raised (not a kernel status)."""
@@ -117,6 +117,21 @@ class Snapshot:
     rows: np.ndarray
     status: LoopStatus
     python_controller: Any = None
+
+
+class LoopBundles(NamedTuple):
+    """:meth:`ClosedLoop.bundles`: the first ten arguments of :func:`~ahv.sim.closed_loop.run_steps`."""
+
+    plant: Any
+    design: Any
+    ctrl: ControllerArrays
+    cmds: CommandArrays
+    ap: np.ndarray
+    dist: np.ndarray
+    run: RunArrays
+    state: Any
+    scratch: Any
+    out: np.ndarray
 
 
 _TRIMS: dict[tuple, tuple] = {}
@@ -398,6 +413,15 @@ class ClosedLoop:
         """The last sample's commands by name (:data:`ahv.control.interface.COMMANDS`)."""
         return dict(zip(COMMANDS, self._state.r.tolist(), strict=True))
 
+    def bundles(self) -> LoopBundles:
+        """The arguments :func:`~ahv.sim.closed_loop.run_steps` advances this loop with (its state arrays,
+        not copies): for code that drives many loops in one compiled call (``ahv.gym``'s batched
+        environment stacks them along a leading axis)."""
+        return LoopBundles(
+            self.plant.arrays, self.design.arrays, self._ctrl, self._cmds, self._ap, self._dist, self._run,
+            self._state, self._scratch, self._out,
+        )  # fmt: skip
+
     # --- advancing ----------------------------------------------------------------------------------------
     def run(self, duration_s: float | None = None) -> LoopStatus:
         """Advance with the scenario's controller by ``duration_s`` [s] (default: to the end)."""
@@ -483,8 +507,23 @@ class ClosedLoop:
         st.cmd[0], st.cmd[1] = de, ph
         return ""
 
+    def sync(self, code: int) -> LoopStatus:
+        """Take ``code``, the status :func:`~ahv.sim.closed_loop.run_steps` returned to code that advanced
+        this loop's :meth:`bundles` itself (a compiled agent step): the loop's :attr:`status` follows."""
+        self._code = code
+        if code == OK:
+            self._status = LoopStatus("ok")
+        elif code != PAUSED:
+            self._status = self.describe_stop(code)
+        return self._status
+
     def _stopped(self, code: int) -> LoopStatus:
         """The :class:`LoopStatus` of a run the kernel stopped with ``code``."""
+        return self.describe_stop(code)
+
+    def describe_stop(self, code: int) -> LoopStatus:
+        """The :class:`LoopStatus` of a run that :func:`~ahv.sim.closed_loop.run_steps` stopped with the
+        status ``code`` at the state the loop holds (for code that advanced the bundles itself)."""
         t = float(self._state.ints[IX.STEP]) * self._run.dt
         name = STATUS_NAMES.get(code, str(code))
         detail: dict[str, Any] = {}
