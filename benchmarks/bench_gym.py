@@ -1,0 +1,163 @@
+"""Speed of ``ahv/FlexibleAHV-v0``: the single environment, the batched one, Gymnasium's SyncVectorEnv.
+
+Measured in one run (10-ms agent steps of 1-ms RK4 physics, the default task on the force table):
+
+* ``single_random_steps_per_s``: one environment, uniform random actions, resets included (a random
+  policy leaves the envelope after ~0.9 s: ~90 steps per episode) -- target >= 10,000;
+  ``single_stabilised_steps_per_s``: :func:`stabilising` actions (no episode ends: the short-period mode is
+  unstable open loop, so a constant action leaves the envelope within seconds);
+* ``batch_env_steps_per_s`` with 1 and ``threads`` (default: the cores) threads, 64 environments flown by
+  :func:`stabilising`, and ``batch_scaling`` their ratio (target >= 1.8 on 2 cores);
+  ``batch_random_env_steps_per_s`` with random actions (the autoresets run in Python);
+* ``batch_over_own_kernel``: a batched ``step`` (one thread) over its compiled work alone (``step_rows``
+  on the same arrays and actions): what the environment's Python adds -- target <= 1.15;
+  ``batch_over_kernel``: its time per environment step over ten physics steps of one closed loop in one
+  long call (``ClosedLoop.step`` holding the trim inputs for 100,000 steps): the same work plus what
+  interleaving 64 loops costs the caches;
+* ``batch_over_sync``: the batched env's throughput over ``gymnasium.vector.SyncVectorEnv`` of 64 single
+  environments (same actions) -- target >= 2.5.
+
+Prints one JSON line.
+
+    .venv/bin/python benchmarks/bench_gym.py      # ~1 min
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+
+import gymnasium
+import numpy as np
+
+import ahv.gym  # noqa: F401 - registers the environment
+from ahv.gym.env import FlexibleAHVEnv
+from ahv.gym.vector import FlexibleAHVVectorEnv
+
+N_ENVS = 64
+
+
+def stabilising(obs: np.ndarray, trim_action: np.ndarray) -> np.ndarray:
+    """A proportional alpha and pitch-rate feedback on the elevator and V feedback on the throttle around
+    the trim action (it keeps the vehicle inside the envelope for a 60-s episode; NumPy, any batch shape)."""
+    out = np.array(trim_action, dtype=np.float64, copy=True)
+    out[..., 0] += 0.5 * obs[..., 2] + 0.5 * obs[..., 3]
+    out[..., 1] += -0.2 * obs[..., 0]
+    return out
+
+
+def _single(random: bool, seconds: float = 3.0) -> float:
+    env = FlexibleAHVEnv()
+    obs, _ = env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(20):  # warm
+        obs = env.step(stabilising(obs, env.trim_action))[0]
+    obs, _ = env.reset(seed=1)
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        a = rng.uniform(-1.0, 1.0, 2) if random else stabilising(obs, env.trim_action)
+        obs, _, term, trunc, _ = env.step(a)
+        n += 1
+        if term or trunc:
+            obs, _ = env.reset()
+    return n / (time.perf_counter() - t0)
+
+
+def _batch(threads: int, random: bool, steps: int = 300) -> float:
+    venv = FlexibleAHVVectorEnv(num_envs=N_ENVS, threads=threads)
+    obs, _ = venv.reset(seed=0)
+    rng = np.random.default_rng(0)
+    obs = venv.step(stabilising(obs, venv.trim_actions))[0]  # warm
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        a = rng.uniform(-1.0, 1.0, (N_ENVS, 2)) if random else stabilising(obs, venv.trim_actions)
+        obs = venv.step(a)[0]
+    rate = N_ENVS * steps / (time.perf_counter() - t0)
+    venv.close()
+    return rate
+
+
+def _own_kernel(steps: int = 300) -> tuple[float, float]:
+    """(seconds per batch step of ``venv.step``, of its compiled ``step_rows`` alone), one thread, the same
+    stabilised flight: what the environment's Python adds to the compiled work."""
+    from ahv.gym.vector import step_rows
+
+    venv = FlexibleAHVVectorEnv(num_envs=N_ENVS, threads=1)
+    obs, _ = venv.reset(seed=0)
+    actions = []
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        a = stabilising(obs, venv.trim_actions)
+        actions.append(a)
+        obs = venv.step(a)[0]
+    env_s = (time.perf_counter() - t0) / steps
+    venv.reset(seed=0)
+    task = venv._task  # noqa: SLF001 - the kernel's own arguments, as step() passes them
+    args = (*venv._shared, venv._timing, venv._stacked, task, venv._steps_per_action)  # noqa: SLF001
+    t0 = time.perf_counter()
+    for a in actions:
+        task.actions[:] = a
+        step_rows(0, N_ENVS, *args)
+    kernel_s = (time.perf_counter() - t0) / steps
+    venv.close()
+    return env_s, kernel_s
+
+
+def _sync(steps: int = 60) -> float:
+    venv = gymnasium.vector.SyncVectorEnv([FlexibleAHVEnv for _ in range(N_ENVS)])
+    obs, _ = venv.reset(seed=0)
+    trims = np.array(venv.get_attr("trim_action"))
+    obs = venv.step(stabilising(obs, trims))[0]
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        obs = venv.step(stabilising(obs, trims))[0]
+    return N_ENVS * steps / (time.perf_counter() - t0)
+
+
+def _kernel_per_physics_step() -> float:
+    """Seconds per 1-ms physics step of the compiled closed loop holding the trim inputs (one long call)."""
+    from ahv.sim.engine import ClosedLoop
+    from ahv.sim.scenario import load_scenario
+
+    s = load_scenario("fig3").model_copy(update={"duration_s": 200.0, "save_rate_hz": 0.005})
+    loop = ClosedLoop.from_scenario(s)
+    de, ph = loop.trim.u
+    loop.step(de, ph, 1000)  # warm
+    t0 = time.perf_counter()
+    loop.step(de, ph, 100_000)
+    return (time.perf_counter() - t0) / 100_000
+
+
+def main() -> dict:
+    threads = os.cpu_count() or 1
+    out: dict = {"num_envs": N_ENVS, "threads": threads}
+    out["single_random_steps_per_s"] = round(_single(random=True))
+    out["single_stabilised_steps_per_s"] = round(_single(random=False))
+    one = _batch(1, random=False)
+    many = _batch(threads, random=False)
+    out["batch_env_steps_per_s"] = {"1_thread": round(one), f"{threads}_threads": round(many)}
+    out["batch_scaling"] = round(many / one, 2)
+    out["batch_random_env_steps_per_s"] = round(_batch(threads, random=True))
+    kernel = _kernel_per_physics_step()
+    out["kernel_us_per_physics_step"] = round(1e6 * kernel, 3)
+    out["batch_over_kernel"] = round((1.0 / one) / (10 * kernel), 3)
+    env_s, kernel_s = _own_kernel()
+    out["batch_step_ms"], out["batch_kernel_ms"] = round(1e3 * env_s, 3), round(1e3 * kernel_s, 3)
+    out["batch_over_own_kernel"] = round(env_s / kernel_s, 3)
+    sync = _sync()
+    out["sync_vector_env_steps_per_s"] = round(sync)
+    out["batch_over_sync"] = round(many / sync, 2)
+    out["targets"] = {
+        "single_random_steps_per_s": 10_000,
+        "batch_scaling": 1.8,
+        "batch_over_own_kernel": 1.15,
+        "batch_over_sync": 2.5,
+    }
+    out["load_average"] = round(os.getloadavg()[0], 2)
+    print(json.dumps(out))
+    return out
+
+
+if __name__ == "__main__":
+    main()
