@@ -94,7 +94,7 @@ def _own_kernel(steps: int = 300) -> tuple[float, float]:
     env_s = (time.perf_counter() - t0) / steps
     venv.reset(seed=0)
     task = venv._task  # noqa: SLF001 - the kernel's own arguments, as step() passes them
-    args = (*venv._shared, venv._timing, venv._stacked, task, venv._steps_per_action)  # noqa: SLF001
+    args = (*venv._shared, venv._timing, *venv._plain_rows, venv._steps_per_action)  # noqa: SLF001
     t0 = time.perf_counter()
     for a in actions:
         task.actions[:] = a

@@ -24,6 +24,7 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from ahv._jit import plain
 from ahv.control.ahv_loops import C, new_work
 from ahv.control.compiled import controller_step
 from ahv.control.interface import N_R, N_Y, R, Y
@@ -76,7 +77,8 @@ def solve_ivp_rate(scenario, segment_s: float = 2.0) -> float:
 
     # warm: the Python-called specialisations of both kernels compile (or load) outside the timing
     controller_step(KIND, 0.0, measure(z), r, True, cp, c.copy(), cdot, cmd, diag, design.arrays, work)
-    _derivative(plant.arrays, z, cmd.copy(), 0.0, ap, dist, np.empty(N_Z), np.empty(2))
+    arrays = plain(plant.arrays)  # as a kernel called from Python takes them (ahv._jit.plain)
+    _derivative(arrays, z, cmd.copy(), 0.0, ap, dist, np.empty(N_Z), np.empty(2))
     t0 = time.perf_counter()
     for k in range(int(segment_s / dt)):
         controller_step(KIND, k * dt, measure(z), r, k == 0, cp, c, cdot, cmd, diag, design.arrays, work)
@@ -85,7 +87,7 @@ def solve_ivp_rate(scenario, segment_s: float = 2.0) -> float:
 
         def f(t, y, held=held):
             dy = np.empty(N_Z)
-            _derivative(plant.arrays, y, held, t, ap, dist, dy, np.empty(2))
+            _derivative(arrays, y, held, t, ap, dist, dy, np.empty(2))
             return dy
 
         z = solve_ivp(f, (k * dt, (k + 1) * dt), z, method="RK45", rtol=1e-8, atol=1e-10).y[:, -1]

@@ -50,11 +50,12 @@ from typing import Any
 
 import numba
 
-__all__ = ["COLD_COMPILE_S", "kernel", "kernel_options"]
+__all__ = ["COLD_COMPILE_S", "kernel", "kernel_options", "plain"]
 
-COLD_COMPILE_S = 60.0
+COLD_COMPILE_S = 35.0
 """What a first simulation compiles for, measured on the 2-core reference machine with an empty numba
-cache (``benchmarks/bench_first_run.py``); the compile notice quotes it."""
+cache (``benchmarks/bench_first_run.py``: 32.1 s for ``ahv simulate fig3 --no-plot``, 2026-12-25, rounded
+up); the compile notice quotes it."""
 
 
 def kernel_options(
@@ -120,3 +121,14 @@ def kernel(func: Callable | None = None, **settings: Any) -> Callable:
     if func is None:
         return lambda f: numba.njit(**options)(f)
     return numba.njit(**options)(func)
+
+
+def plain(bundle: tuple) -> tuple:
+    """``bundle`` (a NamedTuple of arrays, scalars and NamedTuples) as nested plain tuples.
+
+    Why: numba's dispatcher types a plain tuple of arrays in C, but a NamedTuple in Python (about 1 us each:
+    4 us against 1.6 us for two small bundles, measured with numba 0.61), and the kernels that are entered
+    again at every sample (:func:`ahv.sim.closed_loop.run_steps` for a Python controller, an environment's
+    agent step) take a dozen bundles. Those kernels take plain tuples and name them again inside.
+    """
+    return tuple(plain(x) if isinstance(x, tuple) else x for x in bundle)

@@ -11,6 +11,7 @@ from dataclasses import astuple, dataclass
 
 import numpy as np
 
+from ahv._jit import plain
 from ahv.dynamics.eom import (
     INPUT_NAMES,
     INPUT_UNITS,
@@ -154,8 +155,18 @@ class DynamicModel:
         A table's lookups go through a corner cache (the one compiled variant of the lookup the closed loop
         uses too, so a first run compiles it once)."""
         out = np.zeros(N_STATES)
-        st = rhs_kernel(self.arrays, np.asarray(x, float), np.asarray(u, float), out, new_corner_cache())
+        x, u = np.asarray(x, float), np.asarray(u, float)
+        st = rhs_kernel(self._plain_arrays(), x, u, out, new_corner_cache())
         return out, st
+
+    def _plain_arrays(self) -> tuple:
+        """``ahv._jit.plain(self.arrays)``, kept while ``arrays`` is the same object (the argument a kernel
+        called from Python per state takes: a trim or a linearisation evaluates thousands)."""
+        cached = self.__dict__.get("_plain")
+        if cached is None or cached[0] is not self.arrays:
+            cached = (self.arrays, plain(self.arrays))
+            self.__dict__["_plain"] = cached
+        return cached[1]
 
     def forces(self, altitude_m, velocity_m_s, alpha, eta_f=0.0, eta_a=0.0, delta_e=0.0, phi=0.0):
         """The nominal forces (:class:`~ahv.forces.model.Forces`) from this model's own source: the table's

@@ -112,6 +112,32 @@ class ModelArrays(NamedTuple):
     forces: TableArrays | DirectForces
 
 
+def model_from_tuple(t):  # pragma: no cover - compiled through its overload
+    """The :class:`ModelArrays` of ``ahv._jit.plain(model_arrays)``: ``(model, dp, (force arrays...))``
+    (compiled only; the force source's type from the number of its arrays)."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(model_from_tuple, inline="always")
+def _model_from_tuple_overload(t):
+    if len(t.types[2]) == len(DirectForces._fields):
+        return lambda t: ModelArrays(t[0], t[1], DirectForces(*t[2]))
+    return lambda t: ModelArrays(t[0], t[1], TableArrays(*t[2]))
+
+
+def as_model(m):  # pragma: no cover - compiled through its overload
+    """``m`` as a :class:`ModelArrays`: itself, or :func:`model_from_tuple` of its plain tuple (compiled
+    only: a kernel called from Python at every step takes the plain tuple, ``ahv._jit.plain``)."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(as_model, inline="always")
+def _as_model_overload(m):
+    if isinstance(m, types.BaseNamedTuple):
+        return lambda m: m
+    return lambda m: model_from_tuple(m)
+
+
 def _is_direct(forces) -> bool:
     """The numba type of a force source is :class:`~ahv.forces.model.DirectForces` (else a table)."""
     return isinstance(forces, types.BaseNamedTuple) and forces.instance_class is DirectForces
@@ -247,9 +273,10 @@ def rhs_kernel(m, x, u, out, cache=None):
 
     Parameters
     ----------
-    m : ModelArrays
+    m : ModelArrays or its plain tuple
         The model (:attr:`ahv.dynamics.DynamicModel.arrays`): its :class:`Model`, force and dynamics
-        parameters and force table.
+        parameters and force table; from Python as ``ahv._jit.plain(arrays)`` (numba's dispatcher types a
+        NamedTuple in Python: 10 % of a trim's time).
     x : ndarray (9,)
         State, layout :data:`STATE_NAMES` (SI, radians).
     u : ndarray (2,)
@@ -270,11 +297,12 @@ def rhs_kernel(m, x, u, out, cache=None):
         if not math.isfinite(x[i]):
             return NONFINITE
     # out[:0]: an empty diag view, no allocation
-    lift, drag, mom, thrust, n_f, n_a, st = forces_at(x, u, m, out[:0], cache)
+    arrays = as_model(m)  # a ModelArrays, or its plain tuple from Python (DynamicModel.rhs_status)
+    lift, drag, mom, thrust, n_f, n_a, st = forces_at(x, u, arrays, out[:0], cache)
     if st != OK:
         return st
-    model = m.model
-    dp = m.dp
+    model = arrays.model
+    dp = arrays.dp
     m = dp[DP.M]
     g = dp[DP.G]
     v = x[S.V]

@@ -22,6 +22,7 @@ import numpy as np
 from gymnasium import spaces
 from pydantic import ValidationError
 
+from ahv._jit import plain
 from ahv.control.interface import COMMANDS, MEASUREMENTS, Y
 from ahv.dynamics.actuators import AP
 from ahv.dynamics.eom import S
@@ -202,6 +203,7 @@ class FlexibleAHVEnv(gymnasium.Env):
         self._bundles = b = self.loop.bundles()
         self._agent = ag = AgentArrays(a.copy(), a.copy(), trim, self._tp, np.zeros(self.config.n_obs),
                                        np.zeros(N_REWARD_TERMS))  # fmt: skip
+        self._args = (*plain(b), self.config.steps_per_action, plain(ag))  # agent_step's (ahv._jit.plain)
         observe(b.state.y, b.state.r, ag.trim, ag.a, ag.a_prev, False, ag.tp, ag.obs, ag.terms)
         return ag.obs.astype(self.observation_space.dtype), self._info(b, reset=True)
 
@@ -214,7 +216,7 @@ class FlexibleAHVEnv(gymnasium.Env):
         agent = self._agent
         agent.a_prev[:] = agent.a
         agent.a[0], agent.a[1] = action[0], action[1]  # agent_step clips them to [-1, 1]
-        code, reward = agent_step(*b, self.config.steps_per_action, agent)
+        code, reward = agent_step(*self._args)
         status = self.loop.sync(code)
         terminated = status.kind in ("envelope", "diverged", "error")
         truncated = status.kind == "ok"
@@ -234,7 +236,7 @@ class FlexibleAHVEnv(gymnasium.Env):
             "reward_terms": dict(zip(REWARD_TERMS, self._agent.terms.tolist(), strict=True)),
         }
         if reset:
-            info["episode"] = dict(self._drawn)
+            info["draw"] = dict(self._drawn)
         status = self.loop.status
         if status.kind in ("envelope", "diverged", "error"):
             info["termination"] = termination_info(status)

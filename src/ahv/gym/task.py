@@ -39,7 +39,7 @@ from ahv._jit import kernel
 from ahv.control.interface import R, Y
 from ahv.dynamics.actuators import AP
 from ahv.errors import OK
-from ahv.sim.closed_loop import IX, PAUSED, run_steps
+from ahv.sim.closed_loop import IX, PAUSED, ControllerArrays, LoopState, RunArrays, run_steps
 from ahv.tomlfiles import StrictModel
 from ahv.units import DEG
 
@@ -323,13 +323,21 @@ class AgentArrays(NamedTuple):
 
 
 @kernel
-def agent_step(plant, design, ctrl, cmds, ap, dist, run, state, scratch, out, steps_per_action, agent):
+def agent_step(plant_t, design_t, ctrl_t, cmds_t, ap, dist, run_t, state_t, scratch_t, out, steps_per_action,
+               agent_t):  # fmt: skip
     """One agent step of one environment: the action (``agent.a``) to actuator commands held for
     ``steps_per_action`` controller samples (:func:`ahv.sim.closed_loop.run_steps` with ``hold``), then the
     observation and the reward. The first ten arguments are a loop's bundles
-    (:meth:`ahv.sim.engine.ClosedLoop.bundles`). Returns (the loop's status, the reward); the single and the
-    batched environment both step through it.
+    (:meth:`ahv.sim.engine.ClosedLoop.bundles`) and ``agent_t`` an :class:`AgentArrays`, all as plain tuples
+    (:func:`ahv._jit.plain`: the kernel is entered at every step). Returns (the loop's status, the reward);
+    the single and the batched environment both step through it.
     """
+    ctrl, run, state, agent = (
+        ControllerArrays(*ctrl_t),
+        RunArrays(*run_t),
+        LoopState(*state_t),
+        AgentArrays(*agent_t),
+    )
     a = agent.a
     a[0] = min(max(a[0], -1.0), 1.0)
     a[1] = min(max(a[1], -1.0), 1.0)
@@ -339,7 +347,7 @@ def agent_step(plant, design, ctrl, cmds, ap, dist, run, state, scratch, out, st
     stop = state.ints[IX.STEP] + steps_per_action * ctrl.period
     if stop >= run.n_steps:  # reaching the end completes the run (its last row saved)
         stop = run.n_steps + 1
-    st = run_steps(plant, design, ctrl, cmds, ap, dist, run, state, scratch, out, stop, True)
+    st = run_steps(plant_t, design_t, ctrl_t, cmds_t, ap, dist, run_t, state_t, scratch_t, out, stop, True)
     terminated = st != OK and st != PAUSED
     reward = observe(
         state.y, state.r, agent.trim, a, agent.a_prev, terminated, agent.tp, agent.obs, agent.terms

@@ -28,16 +28,13 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from ahv._jit import kernel
-from ahv.dynamics.eom import ModelArrays
+from ahv._jit import kernel, plain
 from ahv.errors import OK
 from ahv.gym.env import make_config, new_episode, termination_info
-from ahv.gym.task import N_REWARD_TERMS, OBS_CLIP, REWARD_TERMS, AgentArrays, agent_step, observe
+from ahv.gym.task import N_REWARD_TERMS, OBS_CLIP, REWARD_TERMS, agent_step, observe
 from ahv.sim.closed_loop import (
     PAUSED,
-    CommandArrays,
     LoopState,
-    RunArrays,
     Scratch,
 )
 
@@ -98,14 +95,17 @@ class Task(NamedTuple):
 
 
 @kernel(releases_gil=True)
-def step_rows(lo, hi, model, forces, design, ctrl, prefilter_s, ap, timing, stacked, task, steps_per_action):
+def step_rows(lo, hi, model, forces_t, design_t, ctrl_t, prefilter_s, ap, timing, stacked_t, task_t,
+              steps_per_action):  # fmt: skip
     """One agent step of the sub-environments ``lo`` to ``hi - 1``: :func:`ahv.gym.task.agent_step` on
     each one's views of the stacked arrays (module docstring). Writes the reward, ``terminated``,
     ``truncated`` and the loop's status; a sub-environment in ``task.restart`` (its episode begins now, the
     NEXT_STEP autoreset) keeps its first observation, reward 0. Releases the GIL: the environment's threads
-    run blocks of rows on the cores at once.
+    run blocks of rows on the cores at once. The bundles (the force arrays, the design model, the
+    controller, :class:`Stacked`, :class:`Task`) arrive as plain tuples (:func:`ahv._jit.plain`), and each
+    row's are passed on as plain tuples, the single environment's specialisation of the agent step.
     """
-    s = stacked
+    s, task = Stacked(*stacked_t), Task(*task_t)
     dt, n_steps, save_every = timing
     for i in range(lo, hi):
         if task.restart[i]:
@@ -116,14 +116,14 @@ def step_rows(lo, hi, model, forces, design, ctrl, prefilter_s, ap, timing, stac
         a, a_prev = task.a[i], task.a_prev[i]
         a_prev[0], a_prev[1] = a[0], a[1]
         a[0], a[1] = task.actions[i, 0], task.actions[i, 1]
-        plant = ModelArrays(model, s.dp[i], forces)
-        cmds = CommandArrays(s.base[i], s.velocity[i], s.alpha[i], s.altitude[i], prefilter_s)
-        run = RunArrays(dt, n_steps, save_every, s.z_init[i])
-        state = LoopState(s.z[i], s.c[i], s.cdot[i], s.pre[i], s.cmd[i], s.diag[i], s.y[i], s.r[i], s.apw[i],
-                          s.ints[i], s.cache[i], s.cwork[i])  # fmt: skip
-        scratch = Scratch(s.k1[i], s.k2[i], s.zt[i], s.u[i])
-        agent = AgentArrays(a, a_prev, task.trim[i], task.tp, task.obs[i], task.terms[i])
-        st, reward = agent_step(plant, design, ctrl, cmds, ap, s.dist[i], run, state, scratch, s.out[i],
+        plant = (model, s.dp[i], forces_t)
+        cmds = (s.base[i], s.velocity[i], s.alpha[i], s.altitude[i], prefilter_s)
+        run = (dt, n_steps, save_every, s.z_init[i])
+        state = (s.z[i], s.c[i], s.cdot[i], s.pre[i], s.cmd[i], s.diag[i], s.y[i], s.r[i], s.apw[i],
+                 s.ints[i], s.cache[i], s.cwork[i])  # fmt: skip
+        scratch = (s.k1[i], s.k2[i], s.zt[i], s.u[i])
+        agent = (a, a_prev, task.trim[i], task.tp, task.obs[i], task.terms[i])
+        st, reward = agent_step(plant, design_t, ctrl_t, cmds, ap, s.dist[i], run, state, scratch, s.out[i],
                                 steps_per_action, agent)  # fmt: skip
         task.status[i] = st
         task.reward[i] = reward
@@ -211,9 +211,11 @@ class FlexibleAHVVectorEnv(VectorEnv):
             )  # fmt: skip
             self._steps_per_action = cfg.steps_per_action
             b = loop.bundles()
-            self._shared = (b.plant.model, b.plant.forces, b.design, b.ctrl, b.cmds.prefilter_s, b.ap)
+            self._shared = (b.plant.model, plain(b.plant.forces), plain(b.design), plain(b.ctrl),
+                            b.cmds.prefilter_s, b.ap)  # fmt: skip
             self._timing = (b.run.dt, b.run.n_steps, b.run.save_every)
             self._stacked.dp.setflags(write=False)  # as DynamicModel.dp: the same compiled specialisation
+            self._plain_rows = (plain(self._stacked), plain(self._task))  # step_rows' (ahv._jit.plain)
         s, b = self._stacked, loop.bundles()
         s.dp.setflags(write=True)
         s.dp[i] = b.plant.dp
@@ -254,7 +256,7 @@ class FlexibleAHVVectorEnv(VectorEnv):
             self._new(i)
         self._task.terminated[:] = False
         self._task.truncated[:] = False
-        return self._observations(), {"episode": list(self._drawn)}
+        return self._observations(), {"draw": list(self._drawn)}
 
     # --- steps ---------------------------------------------------------------------------------------
     def step(self, actions):
@@ -269,7 +271,7 @@ class FlexibleAHVVectorEnv(VectorEnv):
             for i in np.flatnonzero(restart):
                 self._new(int(i))
         np.copyto(task.actions, actions, casting="unsafe")
-        args = (*self._shared, self._timing, self._stacked, task, self._steps_per_action)
+        args = (*self._shared, self._timing, *self._plain_rows, self._steps_per_action)
         if self._pool is None:
             step_rows(0, self.num_envs, *args)
         else:  # the first block on this thread, the others on the pool's

@@ -45,7 +45,7 @@ from ahv.control.ahv_loops import new_work
 from ahv.control.compiled import controller_step
 from ahv.control.interface import N_R, N_Y, R, Y
 from ahv.dynamics.actuators import AP, actuator_rhs_kernel
-from ahv.dynamics.eom import N_STATES, S, choke_limit_at, forces_at, rhs_kernel
+from ahv.dynamics.eom import N_STATES, S, choke_limit_at, forces_at, model_from_tuple, rhs_kernel
 from ahv.errors import DIVERGED, NONFINITE, OK
 from ahv.sim.commands import command_at
 from ahv.table.kernels import new_corner_cache
@@ -368,28 +368,33 @@ def _diverged(z, z_init):
 
 
 @kernel
-def run_steps(plant, design, ctrl, cmds, ap, dist, run, state, scratch, out, stop_step, hold):
+def run_steps(plant_t, design_t, ctrl_t, cmds_t, ap, dist, run_t, state_t, scratch_t, out, stop_step, hold):
     """Advance the closed loop from where ``state`` stands; write rows of :data:`BASE_CHANNELS` + ``diag``.
+
+    The bundles arrive as plain tuples (:func:`ahv._jit.plain` of the NamedTuples below, in their field
+    order; :meth:`ahv.sim.engine.ClosedLoop.bundles` gives the NamedTuples) and are named again here: the
+    loop is entered again at every sample of a Python controller and every agent step, and numba's
+    dispatcher types plain tuples in C, NamedTuples in Python.
 
     Parameters
     ----------
-    plant, design : ModelArrays
+    plant_t, design_t : plain ModelArrays
         The plant and the controller's rigid design model (:attr:`ahv.dynamics.DynamicModel.arrays`; the
         design model on the plant table's eta = 0 slice, :meth:`ahv.table.ForceTable.rigid_slice`).
-    ctrl : ControllerArrays
+    ctrl_t : plain ControllerArrays
         The controller: a compiled ``kind`` (:func:`ahv.control.compiled.controller_step`) or
         :data:`EXTERNAL`.
-    cmds : CommandArrays
+    cmds_t : plain CommandArrays
         The command profiles.
     ap : ndarray (N_AP,)
         Actuator parameters (:class:`AP`, :meth:`ahv.dynamics.actuators.ActuatorParams.to_array`).
     dist : ndarray (N_DIST,)
         Disturbances (:class:`DIST`).
-    run : RunArrays
+    run_t : plain RunArrays
         Step, number of steps, save decimation, initial state.
-    state : LoopState
+    state_t : plain LoopState
         Advanced in place (:func:`new_state` for a new run).
-    scratch : Scratch
+    scratch_t : plain Scratch
         Work arrays.
     out : ndarray (n_steps // save_every + 1, N_BASE + len(state.diag))
         Receives the saved rows.
@@ -407,6 +412,9 @@ def run_steps(plant, design, ctrl, cmds, ap, dist, run, state, scratch, out, sto
         ``state.cmd`` and ``state.diag`` and call again), or the status that stopped the run. The step
         reached, the rows written and the phase are in ``state.ints`` (:class:`IX`).
     """
+    plant, design = model_from_tuple(plant_t), model_from_tuple(design_t)
+    ctrl, cmds, run = ControllerArrays(*ctrl_t), CommandArrays(*cmds_t), RunArrays(*run_t)
+    state, scratch = LoopState(*state_t), Scratch(*scratch_t)
     z, c, cdot, pre, cmd, diag, y, r, apw = (
         state.z, state.c, state.cdot, state.pre, state.cmd, state.diag, state.y, state.r, state.apw
     )  # fmt: skip

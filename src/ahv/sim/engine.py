@@ -33,6 +33,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from ahv._jit import plain
 from ahv.analysis.trim import trim
 from ahv.control.interface import (
     COMMANDS,
@@ -120,7 +121,8 @@ class Snapshot:
 
 
 class LoopBundles(NamedTuple):
-    """:meth:`ClosedLoop.bundles`: the first ten arguments of :func:`~ahv.sim.closed_loop.run_steps`."""
+    """:meth:`ClosedLoop.bundles`: the first ten arguments of :func:`~ahv.sim.closed_loop.run_steps` (which
+    takes them as plain tuples, :func:`ahv._jit.plain`)."""
 
     plant: Any
     design: Any
@@ -375,6 +377,7 @@ class ClosedLoop:
         """Back to t = 0 at the trim (a plain-Python controller's ``reset(trim)`` is called), first sample
         measured."""
         self._state = new_state(self._run.z_init, self._c0, len(self.channels) - N_BASE, self._ap, self._pre0)
+        self._args = plain(self.bundles())  # run_steps' arguments (restore copies into these arrays)
         self._out[:] = np.nan
         self._status = LoopStatus("running")
         self._code = OK
@@ -466,10 +469,7 @@ class ClosedLoop:
             stop_step = self._run.n_steps + 1
         t0 = time.perf_counter()
         while True:
-            code = run_steps(
-                self.plant.arrays, self.design.arrays, self._ctrl, self._cmds, self._ap, self._dist,
-                self._run, self._state, self._scratch, self._out, stop_step, hold,
-            )  # fmt: skip
+            code = run_steps(*self._args, stop_step, hold)
             if code != AWAIT:
                 break
             error = self._ask_python()
