@@ -3,7 +3,7 @@ the single one, terminations, the paper's controller as a policy, and bad option
 
 The judge of the API is ``gymnasium.utils.env_checker.check_env``; the oracle of the physics is
 ``simulate()`` (the paper's controller flown through the environment at a 1-ms agent step reproduces fig3
-within the closed-loop tests' tolerance, tests/test_controllers.py).
+within the fingerprints' tolerance, tests/test_fingerprints.py).
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from ahv.errors import ConfigError  # noqa: E402
 from ahv.gym.env import FlexibleAHVEnv  # noqa: E402
 from ahv.gym.policies import ControllerPolicy, make_policy  # noqa: E402
 from ahv.gym.vector import FlexibleAHVVectorEnv  # noqa: E402
+from compare import assert_ulp  # noqa: E402
 
 NEAR_TRIM = np.array([0.436, 0.0546])
 """An action near the M 8 / 26 km trim (elevator 13.1 deg, Phi ~0.29 of a 0.55 limit)."""
@@ -33,7 +34,7 @@ def test_gymnasiums_checker_passes(options):
     env = gymnasium.make(ahv.gym.ENV_ID, episode_s=1.0, **options)
     check_env(env.unwrapped, skip_render_check=True)
     obs, info = env.reset(seed=0)
-    assert env.observation_space.contains(obs) and set(info) >= {"measurements", "commands", "episode"}
+    assert env.observation_space.contains(obs) and set(info) >= {"measurements", "commands", "draw"}
 
 
 def _episode(env, seed, actions):
@@ -64,7 +65,9 @@ def test_the_same_seed_gives_the_same_episode():
 def test_each_sub_environment_is_the_single_environment_bit_for_bit():
     """reset(seed=s) of the batched env seeds sub-environment i with s + i: it gives the episode of the single
     env reset with s + i -- observations, rewards, terminations -- through an episode's end and the
-    autoreset that follows (Gymnasium's NEXT_STEP mode)."""
+    autoreset that follows (Gymnasium's NEXT_STEP mode). Bit for bit on this machine (the batched kernel
+    calls the single env's compiled agent step with the same flags, no fast-math); asserted within
+    :data:`compare.MAX_ULP` ulps, like every comparison of separately compiled kernels (tests/compare.py)."""
     n, seed = 3, 40
     venv = gymnasium.make_vec(ahv.gym.ENV_ID, num_envs=n, vectorization_mode="vector_entry_point",
                               episode_s=1.0, dispersions=True)  # fmt: skip
@@ -73,7 +76,7 @@ def test_each_sub_environment_is_the_single_environment_bit_for_bit():
     rng = np.random.default_rng(1)
     obs, _ = venv.reset(seed=seed)
     sobs = [env.reset(seed=seed + i)[0] for i, env in enumerate(singles)]
-    np.testing.assert_array_equal(obs, np.array(sobs))
+    assert_ulp(obs, np.array(sobs))
     done = np.zeros(n, dtype=bool)
     ends = 0
     for _ in range(230):  # 1-s episodes of 100 agent steps: two autoresets each
@@ -87,8 +90,9 @@ def test_each_sub_environment_is_the_single_environment_bit_for_bit():
                 o, r, te, tr, sinfo = env.step(actions[i])
                 if te:
                     assert info["termination"][i] == sinfo["termination"]
-            np.testing.assert_array_equal(obs[i], o)
-            assert (rew[i], term[i], trunc[i]) == (r, te, tr)
+            assert_ulp(obs[i], o)
+            assert_ulp(rew[i], r)
+            assert (term[i], trunc[i]) == (te, tr)
         done = term | trunc
         ends += int(done.sum())
     assert ends >= 2 * n
@@ -191,3 +195,50 @@ def test_the_vector_env_declares_its_autoreset_mode():
     obs, info = venv.reset(seed=0)
     assert obs.shape == (2, 13) and venv.observation_space.contains(obs)
     venv.close()
+
+
+def test_the_usual_wrappers_run_on_the_single_and_the_batched_env():
+    """TimeLimit, NormalizeObservation and RecordEpisodeStatistics (docs/gym.md): the episode is cut at the
+    wrapper's step limit and its statistics are the sum of the rewards and the step count."""
+    from gymnasium.wrappers import NormalizeObservation, RecordEpisodeStatistics, TimeLimit
+    from gymnasium.wrappers.vector import RecordEpisodeStatistics as VectorRecord
+
+    env = RecordEpisodeStatistics(NormalizeObservation(TimeLimit(gymnasium.make(ahv.gym.ENV_ID), 30)))
+    obs, info = env.reset(seed=3)
+    total, n, term, trunc = 0.0, 0, False, False
+    while not (term or trunc):
+        obs, r, term, trunc, info = env.step(NEAR_TRIM)
+        total += r
+        n += 1
+    assert trunc and not term and n == 30
+    assert info["episode"]["l"] == 30 and info["episode"]["r"] == pytest.approx(total)
+    venv = VectorRecord(
+        gymnasium.make_vec(ahv.gym.ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", episode_s=0.1)
+    )
+    venv.reset(seed=0)
+    for _ in range(10):
+        obs, r, term, trunc, info = venv.step(np.tile(NEAR_TRIM, (2, 1)))
+    assert trunc.all() and list(info["episode"]["l"]) == [10, 10]
+
+
+def test_linear_policy_at_zero_is_the_trim_hold_and_evaluation_is_seeded(tmp_path):
+    """ARS starts from W = 0: that LinearPolicy holds the trim action, so its evaluation equals TrimPolicy's
+    episode for episode; a saved policy loads back to the same actions; a bad shape is one clear error."""
+    from ahv.gym.evaluate import evaluate
+    from ahv.gym.policies import LinearPolicy, TrimPolicy
+
+    n_obs = FlexibleAHVEnv().observation_space.shape[0]
+    zero = LinearPolicy(np.zeros((2, n_obs)))
+    a, b = (evaluate(p, n_episodes=2, seed=5, tail_s=0.5, episode_s=1.0) for p in (zero, TrimPolicy()))
+    for k in a.metrics:
+        np.testing.assert_array_equal(a.metrics[k], b.metrics[k], err_msg=k)
+    assert a.truncated.all() and a.summary()["flown_to_end"] == 1.0
+    assert (a.metrics["return"] > 0).all()  # the tracking terms are positive, nothing ended
+    rng = np.random.default_rng(0)
+    w = LinearPolicy(rng.normal(size=(2, n_obs)), rng.normal(size=n_obs), rng.uniform(0.5, 2, n_obs))
+    w.save(tmp_path / "p.npz")
+    back = LinearPolicy.load(tmp_path / "p.npz")
+    obs, trim = rng.normal(size=(4, n_obs)), rng.uniform(-0.5, 0.5, (4, 2))
+    np.testing.assert_array_equal(back.actions(obs, trim), w.actions(obs, trim))
+    with pytest.raises(ConfigError, match=r"shape \(2, n_obs\), not \(3, 13\)"):
+        LinearPolicy(np.zeros((3, 13)))

@@ -1,5 +1,5 @@
 """Reference policies for ``ahv/FlexibleAHV-v0``: the built-in controllers acting through the environment,
-and the zero and random policies.
+the trim-hold, zero and random policies, and the linear policy a trained search returns.
 
 A policy is called as ``action = policy(obs, info)`` after ``policy.reset(env)`` at the start of each
 episode. The controller policies are the compiled controllers of :mod:`ahv.control` (the paper's
@@ -31,7 +31,15 @@ import numpy as np
 from ahv.control.interface import COMMANDS, MEASUREMENTS, N_Y, ControllerSetup, Y
 from ahv.dynamics.actuators import AP
 
-__all__ = ["POLICIES", "ControllerPolicy", "RandomPolicy", "ZeroPolicy", "make_policy"]
+__all__ = [
+    "POLICIES",
+    "ControllerPolicy",
+    "LinearPolicy",
+    "RandomPolicy",
+    "TrimPolicy",
+    "ZeroPolicy",
+    "make_policy",
+]
 
 
 class ZeroPolicy:
@@ -44,6 +52,23 @@ class ZeroPolicy:
 
     def __call__(self, obs: np.ndarray, info: dict) -> np.ndarray:
         return np.zeros(2)
+
+
+class TrimPolicy:
+    """Always the episode's trim action (``env.unwrapped.trim_action``): the trim inputs held, open loop.
+    The vehicle stays at the trim until the unstable short-period mode grows out of the integration's
+    roundings; the step commands are ignored. :class:`LinearPolicy` with ``W = 0`` is this policy."""
+
+    name = "trim"
+
+    def __init__(self) -> None:
+        self._a_trim = np.zeros(2)
+
+    def reset(self, env: Any) -> None:
+        self._a_trim = np.array(env.unwrapped.trim_action, dtype=np.float64)
+
+    def __call__(self, obs: np.ndarray, info: dict) -> np.ndarray:
+        return self._a_trim.copy()
 
 
 class RandomPolicy:
@@ -59,6 +84,55 @@ class RandomPolicy:
 
     def __call__(self, obs: np.ndarray, info: dict) -> np.ndarray:
         return self.rng.uniform(-1.0, 1.0, 2)
+
+
+class LinearPolicy:
+    """The linear policy of Augmented Random Search (Mania, Guy & Recht 2018, their Eq. for V2):
+    ``a = clip(a_trim + W (obs - mean) / std, -1, 1)``, about the episode's trim action ``a_trim``
+    (``env.unwrapped.trim_action``) so that ``W = 0`` holds the trim.
+
+    Parameters
+    ----------
+    weights : array (2, n_obs)
+        ``W``.
+    mean, std : array (n_obs,), optional
+        The observation's normalisation (default 0 and 1); ``std`` entries below 1e-8 count as 1.
+    """
+
+    name = "linear"
+
+    def __init__(self, weights, mean=None, std=None) -> None:
+        self.weights = np.array(weights, dtype=np.float64)
+        if self.weights.ndim != 2 or self.weights.shape[0] != 2:
+            from ahv.errors import ConfigError
+
+            raise ConfigError(f"LinearPolicy weights must have shape (2, n_obs), not {self.weights.shape}")
+        n = self.weights.shape[1]
+        self.mean = np.zeros(n) if mean is None else np.array(mean, dtype=np.float64)
+        std = np.ones(n) if std is None else np.array(std, dtype=np.float64)
+        self.std = np.where(std > 1e-8, std, 1.0)
+        self._a_trim = np.zeros(2)
+
+    def reset(self, env: Any) -> None:
+        self._a_trim = np.asarray(env.unwrapped.trim_action, dtype=np.float64)
+
+    def __call__(self, obs: np.ndarray, info: dict) -> np.ndarray:
+        return self.actions(obs[None, :], self._a_trim[None, :])[0]
+
+    def actions(self, obs: np.ndarray, a_trim: np.ndarray) -> np.ndarray:
+        """The actions of a batch: ``obs`` (n, n_obs), ``a_trim`` (n, 2) -> (n, 2)."""
+        z = (np.asarray(obs, dtype=np.float64) - self.mean) / self.std
+        return np.clip(a_trim + z @ self.weights.T, -1.0, 1.0)
+
+    def save(self, path) -> None:
+        """Write ``weights``, ``mean`` and ``std`` to an ``.npz`` file."""
+        np.savez(path, weights=self.weights, mean=self.mean, std=self.std)
+
+    @classmethod
+    def load(cls, path) -> LinearPolicy:
+        """The policy :meth:`save` wrote."""
+        with np.load(path) as f:
+            return cls(f["weights"], f["mean"], f["std"])
 
 
 class ControllerPolicy:
@@ -130,7 +204,7 @@ class ControllerPolicy:
         return np.clip(np.array([a0, a1]), -1.0, 1.0)
 
 
-POLICIES = ("ptsmc", "ptsmc_plus", "lqr", "zero", "random")
+POLICIES = ("ptsmc", "ptsmc_plus", "lqr", "trim", "zero", "random")
 """The reference policies by name (:func:`make_policy`)."""
 
 
@@ -138,6 +212,8 @@ def make_policy(name: str, seed: int = 0):
     """The reference policy ``name`` (:data:`POLICIES`)."""
     if name == "zero":
         return ZeroPolicy()
+    if name == "trim":
+        return TrimPolicy()
     if name == "random":
         return RandomPolicy(seed)
     return ControllerPolicy(name)
