@@ -5,7 +5,7 @@ Measured in one run (10-ms agent steps of 1-ms RK4 physics, the default task on 
 * ``single_random_steps_per_s``: one environment, uniform random actions, resets included (a random
   policy leaves the envelope after ~0.9 s: ~90 steps per episode) -- target >= 10,000;
   ``single_stabilised_steps_per_s``: :func:`stabilising` actions (no episode ends: the short-period mode is
-  unstable open loop, so a constant action leaves the envelope within seconds);
+  unstable open loop, so a constant action off the trim leaves the envelope within seconds);
 * ``batch_env_steps_per_s`` with 1 and ``threads`` (default: the cores) threads, 64 environments flown by
   :func:`stabilising`, and ``batch_scaling`` their ratio (target >= 1.8 on 2 cores);
   ``batch_random_env_steps_per_s`` with random actions (the autoresets run in Python);
