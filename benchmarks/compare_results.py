@@ -3,7 +3,8 @@
 A refactor of the closed loop must not change a run. This script checks the other revision out into a
 temporary git worktree, runs each scenario there and here (fresh processes, one numba cache per tree), and
 prints one JSON line: per run, whether every channel is identical bit for bit, else the largest difference
-in units in the last place (ulps) and relative to the channel's range, and the channels that differ.
+in units in the last place (ulps), each differing channel's largest difference relative to its range
+(``diff_over_range``, the worst first), and the channels that differ.
 
     .venv/bin/python benchmarks/compare_results.py HEAD~5
     .venv/bin/python benchmarks/compare_results.py 6a53ea2 --scenarios fig3 fig4 --sources table
@@ -81,7 +82,7 @@ def main(argv: list[str] | None = None) -> dict:
     report: dict = {"baseline": args.baseline, "runs": {}}
     for spec in specs:
         keys = sorted(k for k in old if k.startswith(f"{spec}|") and k in new)
-        differ, worst_ulps, worst_rel = [], 0.0, 0.0
+        differ, worst_ulps, worst_rel, per_channel = [], 0.0, 0.0, {}
         for k in keys:
             a, b = old[k], new[k]
             if a.shape != b.shape or not np.array_equal(a, b, equal_nan=True):
@@ -89,7 +90,9 @@ def main(argv: list[str] | None = None) -> dict:
                 if a.shape == b.shape:
                     worst_ulps = max(worst_ulps, _ulps(a, b))
                     span = float(np.nanmax(a) - np.nanmin(a)) or 1.0
-                    worst_rel = max(worst_rel, float(np.nanmax(np.abs(a - b))) / span)
+                    rel = float(np.nanmax(np.abs(a - b))) / span
+                    per_channel[k.split("|", 1)[1]] = rel
+                    worst_rel = max(worst_rel, rel)
         only = sorted(
             {k.split("|", 1)[1] for k in new if k.startswith(f"{spec}|")} - {k.split("|", 1)[1] for k in old}
         )
@@ -99,6 +102,9 @@ def main(argv: list[str] | None = None) -> dict:
             "channels_differing": differ,
             "max_ulps": worst_ulps,
             "max_diff_over_range": worst_rel,
+            "diff_over_range": {
+                c: per_channel[c] for c in sorted(per_channel, key=per_channel.get, reverse=True)
+            },
             "new_channels": only,
         }
     print(json.dumps(report))
