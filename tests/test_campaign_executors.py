@@ -19,6 +19,7 @@ import pytest
 import xarray as xr
 
 from ahv.campaign import (
+    CampaignError,
     DaskExecutor,
     ProcessPoolExecutor,
     SerialExecutor,
@@ -283,14 +284,36 @@ def _stop(proc: subprocess.Popen) -> None:
 @pytest.fixture
 def dask_processes(tmp_path):
     """``dask scheduler`` and ``dask worker`` (2 single-threaded worker processes) on 127.0.0.1."""
+    yield from _dask_processes(tmp_path, [])
+
+
+@pytest.fixture
+def tls_cluster(tmp_path):
+    """The same over mutual TLS: one temporary self-signed CA/certificate/key (``Security.temporary()``,
+    written to PEM files as an operator's would be) for the scheduler, the workers and the admitted client."""
+    pytest.importorskip("cryptography")  # Security.temporary() needs it
+    from distributed.security import Security
+
+    sec = Security.temporary()
+    files = {"ca": tmp_path / "ca.pem", "cert": tmp_path / "cert.pem", "key": tmp_path / "key.pem"}
+    files["ca"].write_text(sec.tls_ca_file)
+    files["cert"].write_text(sec.tls_client_cert)
+    files["key"].write_text(sec.tls_client_key)
+    tls = ["--tls-ca-file", files["ca"], "--tls-cert", files["cert"], "--tls-key", files["key"]]
+    for address in _dask_processes(tmp_path, tls):
+        yield address, files
+
+
+def _dask_processes(tmp_path, tls: list):
     dask = _dask_cli()
     sched_file = tmp_path / "scheduler.json"
     log = open(tmp_path / "dask.log", "w")  # noqa: SIM115 - closed in finally
     procs: list[subprocess.Popen] = []
+    protocol = ["--protocol", "tls"] if tls else []
     try:
         procs.append(subprocess.Popen(
             [dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--scheduler-file", sched_file,
-             "--no-dashboard"], stdout=log, stderr=log, start_new_session=True,
+             "--no-dashboard", *protocol, *tls], stdout=log, stderr=log, start_new_session=True,
         ))  # fmt: skip
         deadline = time.monotonic() + 60
         while not sched_file.exists() or not sched_file.read_text().strip():
@@ -300,7 +323,7 @@ def dask_processes(tmp_path):
         address = json.loads(sched_file.read_text())["address"]
         procs.append(subprocess.Popen(
             [dask, "worker", "--scheduler-file", sched_file, "--nworkers", "2", "--nthreads", "1",
-             "--host", "127.0.0.1", "--no-dashboard"], stdout=log, stderr=log, start_new_session=True,
+             "--host", "127.0.0.1", "--no-dashboard", *tls], stdout=log, stderr=log, start_new_session=True,
         ))  # fmt: skip
         yield address
     finally:
@@ -321,3 +344,55 @@ def test_real_scheduler_and_workers_via_the_cli(dask_processes, small_file, refe
     assert_same_results(reference, out)
     workers = {row["worker"] for row in timing(out)}
     assert all(w.split(":")[1] != str(os.getpid()) for w in workers)
+
+
+def test_tls_cluster_admits_its_own_and_refuses_others(tls_cluster, small_file, reference, tmp_path):
+    """A tls:// scheduler: the campaign with the cluster's certificates equals the serial runs; a client
+    without certificates, or with another CA's, is refused with one line (exit 1), before any run."""
+    address, files = tls_cluster
+    assert address.startswith("tls://127.0.0.1:")
+    base = [sys.executable, "-m", "ahv", "campaign", str(small_file), "--scheduler", address, "--no-plots"]
+    out = tmp_path / "out"
+    tls = ["--tls-ca-file", files["ca"], "--tls-cert", files["cert"], "--tls-key", files["key"]]
+    r = subprocess.run(
+        [*base, "--out", str(out), "--json", *tls], capture_output=True, text=True, timeout=300
+    )
+    assert r.returncode == 0, r.stderr
+    payload = json.loads(r.stdout)
+    assert payload["executor"] == f"dask scheduler {address}" and payload["n_passed"] == 6
+    assert_same_results(reference, out)
+
+    refused = tmp_path / "refused"
+    r = subprocess.run([*base, "--out", str(refused)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 1
+    assert r.stderr.strip().count("\n") == 0 and "Traceback" not in r.stderr
+    assert f"scheduler {address} needs the client's TLS certificates: give --tls-ca-file" in r.stderr
+    assert not (refused / "results.nc").exists()
+
+    from distributed.security import Security
+
+    stranger = Security.temporary()  # a certificate of another CA: the scheduler's handshake rejects it
+    with pytest.raises(CampaignError, match=f"cannot use dask scheduler {address}: ") as info:
+        DaskExecutor(address=address, security=stranger, connect_timeout_s=5.0).start()
+    assert "\n" not in str(info.value)
+
+
+def test_tls_options_are_checked_before_connecting(tmp_path):
+    pem, missing = tmp_path / "ca.pem", str(tmp_path / "no.pem")
+    pem.write_text("not used")
+    cases = {
+        ("--tls-ca-file", str(pem)): "--tls-ca-file needs --scheduler tls://HOST:PORT, got --scheduler None",
+        ("--scheduler", "tcp://127.0.0.1:1", "--tls-cert", str(pem)):
+            "--tls-cert needs --scheduler tls://HOST:PORT, got --scheduler tcp://127.0.0.1:1",
+        ("--scheduler", "tls://127.0.0.1:1", "--tls-cert", str(pem)):
+            "--tls-cert without --tls-ca-file: mutual TLS needs the CA and a certificate",
+        ("--scheduler", "tls://127.0.0.1:1", "--tls-ca-file", str(pem), "--tls-cert", missing):
+            f"--tls-cert={missing!r}: no such file",
+    }  # fmt: skip
+    for args, message in cases.items():
+        cmd = [sys.executable, "-m", "ahv", "campaign", "fig4-corners", "--out", str(tmp_path / "o"), *args]
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2, (args, r.stderr)
+        assert message in r.stderr and r.stderr.strip().count("\n") == 0, (args, r.stderr)
+    with pytest.raises(ConfigError, match="TLS certificates need a tls://HOST:PORT scheduler"):
+        DaskExecutor(address="tcp://127.0.0.1:1", security=object())

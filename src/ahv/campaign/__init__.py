@@ -36,6 +36,7 @@ _EXPORTS = {
     "ProcessPoolExecutor": "executors",
     "SerialExecutor": "executors",
     "make_executor": "executors",
+    "tls_security": "executors",
     "CampaignResult": "runner",
     "run_campaign": "runner",
     "open_results": "store",

@@ -4,7 +4,8 @@
 * :class:`ProcessPoolExecutor` -- the default: a local :class:`concurrent.futures.ProcessPoolExecutor` with
   one worker per available core, started with the ``"spawn"`` method (``"forkserver"`` optional; never
   ``"fork"``, which can deadlock once numba's threading layer has started in the parent).
-* :class:`DaskExecutor` -- :mod:`dask.distributed`: an existing cluster (``address="tcp://HOST:PORT"``) or a
+* :class:`DaskExecutor` -- :mod:`dask.distributed`: an existing cluster (``address="tcp://HOST:PORT"``, or
+  ``"tls://HOST:PORT"`` with the client's certificates, :func:`tls_security`) or a
   :class:`distributed.LocalCluster` of ``n_local`` single-threaded worker processes on 127.0.0.1.
 
 Every executor yields :class:`~ahv.campaign.worker.RunOutcome` objects as runs complete (in any order) and
@@ -37,6 +38,8 @@ from collections.abc import Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, wait
 from concurrent.futures import ProcessPoolExecutor as _StdPool
 from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+from typing import Any
 
 from ahv.campaign.worker import RunOutcome, RunTask, run_task, warm_up
 from ahv.errors import AhvError, ConfigError
@@ -49,6 +52,7 @@ __all__ = [
     "SerialExecutor",
     "available_cores",
     "make_executor",
+    "tls_security",
 ]
 
 
@@ -297,18 +301,28 @@ class DaskExecutor(Executor):
     Parameters
     ----------
     address : str, optional
-        Scheduler address, e.g. ``"tcp://10.0.0.5:8786"``; the workers must be able to import ``ahv``.
+        Scheduler address, ``"tcp://HOST:PORT"`` (unencrypted: any client that reaches the port can run code
+        on the workers) or ``"tls://HOST:PORT"`` (mutual TLS: only holders of a certificate of the cluster's
+        CA connect); the workers must be able to import ``ahv``.
     n_local : int, optional
         Start a :class:`distributed.LocalCluster` of ``n_local`` single-threaded worker processes on
         127.0.0.1 (exactly one of ``address`` / ``n_local``).
     connect_timeout_s : float
         Time to wait for the scheduler and for at least one worker [s].
+    security : distributed.security.Security, optional
+        The client's TLS settings for a ``tls://`` scheduler (:func:`tls_security` builds them from
+        files). Default: Dask's configuration (``distributed.comm.tls.*``), as ``distributed.Client`` reads
+        it; a ``tls://`` address without a client certificate there is refused before connecting.
     """
 
     kind = "dask"
 
     def __init__(
-        self, address: str | None = None, n_local: int | None = None, connect_timeout_s: float = 60.0
+        self,
+        address: str | None = None,
+        n_local: int | None = None,
+        connect_timeout_s: float = 60.0,
+        security: Any = None,
     ):
         super().__init__()
         if (address is None) == (n_local is None):
@@ -316,10 +330,13 @@ class DaskExecutor(Executor):
         if n_local is not None and n_local < 1:
             raise ConfigError(f"dask_local={n_local} must be >= 1")
         if address is not None and "://" not in address and ":" not in address:
-            raise ConfigError(f"scheduler={address!r} must look like tcp://HOST:PORT")
+            raise ConfigError(f"scheduler={address!r} must look like tcp://HOST:PORT or tls://HOST:PORT")
+        if security is not None and not str(address).startswith("tls://"):
+            raise ConfigError(f"TLS certificates need a tls://HOST:PORT scheduler, got scheduler={address!r}")
         self.address = address
         self.n_local = n_local
         self.connect_timeout_s = connect_timeout_s
+        self.security = security
         self._client = None
         self._cluster = None
         self._token = uuid.uuid4().hex[:8]
@@ -347,7 +364,8 @@ class DaskExecutor(Executor):
             ) from None
         try:
             if self.address is not None:
-                self._client = Client(self.address, timeout=f"{self.connect_timeout_s}s")
+                security = self._client_security()
+                self._client = Client(self.address, timeout=f"{self.connect_timeout_s}s", security=security)
             else:
                 with dask.config.set({"distributed.scheduler.allowed-failures": self.max_retries}):
                     self._cluster = LocalCluster(
@@ -356,10 +374,33 @@ class DaskExecutor(Executor):
                     )  # fmt: skip
                 self._client = Client(self._cluster)
             self._client.wait_for_workers(1, timeout=self.connect_timeout_s)
-        except Exception as exc:  # connection refused, timeout, bad address ...: one clear error
+        except CampaignError:
             self.close()
-            raise CampaignError(f"cannot use {self.describe()}: {type(exc).__name__}: {exc}") from None
+            raise
+        except Exception as exc:  # connection refused, timeout, bad address, TLS refused ...: one clear error
+            self.close()
+            message = " ".join(f"{type(exc).__name__}: {exc}".split())  # one line
+            raise CampaignError(f"cannot use {self.describe()}: {message}") from None
         return self
+
+    def _client_security(self):
+        """The client's :class:`~distributed.security.Security` (None: a tcp:// scheduler, Dask's defaults).
+
+        A ``tls://`` scheduler without a client certificate and CA would fail in the TLS handshake with a
+        message about ``ssl_context``; say what is missing instead.
+        """
+        if not self.address.startswith("tls://"):
+            return self.security
+        from distributed.security import Security
+
+        security = self.security if self.security is not None else Security()  # Dask's configuration
+        if not (security.tls_ca_file and security.tls_client_cert):
+            raise CampaignError(
+                f"scheduler {self.address} needs the client's TLS certificates: give --tls-ca-file, "
+                "--tls-cert and --tls-key, or set distributed.comm.tls.ca-file and "
+                "distributed.comm.tls.client.cert/.key in Dask's configuration"
+            )
+        return security
 
     def close(self) -> None:
         client, cluster = self._client, self._cluster
@@ -434,14 +475,51 @@ class DaskExecutor(Executor):
                 fut.cancel()
 
 
+def tls_security(ca_file: str | Path, cert: str | Path, key: str | Path | None = None):
+    """A Dask client's :class:`~distributed.security.Security` for mutual TLS, from PEM files.
+
+    Parameters
+    ----------
+    ca_file : path
+        The cluster's CA certificate (``--tls-ca-file``): the scheduler's certificate must be signed by it.
+    cert, key : path
+        The client's certificate and private key (``--tls-cert``, ``--tls-key``; no key: ``cert`` holds
+        both), signed by the same CA: the scheduler admits only such clients.
+
+    Raises
+    ------
+    ConfigError
+        A file that does not exist, named with its option.
+    """
+    for option, path in (("--tls-ca-file", ca_file), ("--tls-cert", cert), ("--tls-key", key)):
+        if path is not None and not Path(path).is_file():
+            raise ConfigError(f"{option}={str(path)!r}: no such file")
+    try:
+        from distributed.security import Security
+    except ImportError as exc:  # pragma: no cover - the [dask] extra is missing
+        raise ConfigError(f"TLS needs dask[distributed] (pip install 'ahv[dask]'): {exc}") from None
+    return Security(
+        require_encryption=True,
+        tls_ca_file=str(ca_file),
+        tls_client_cert=str(cert),
+        tls_client_key=None if key is None else str(key),
+    )
+
+
 def make_executor(
     workers: int | None = None,
     scheduler: str | None = None,
     dask_local: int | None = None,
     serial: bool = False,
     start_method: str = "spawn",
+    tls_ca_file: str | Path | None = None,
+    tls_cert: str | Path | None = None,
+    tls_key: str | Path | None = None,
 ) -> Executor:
     """The executor the CLI options select (at most one of them; default: a process pool per core).
+
+    ``tls_ca_file``, ``tls_cert`` and ``tls_key`` (the ``--tls-*`` options) secure a ``tls://`` scheduler
+    (:func:`tls_security`); without them a ``tls://`` scheduler uses Dask's TLS configuration.
 
     Raises
     ------
@@ -452,10 +530,20 @@ def make_executor(
     given = [name for name, v in options if v is not None] + (["--serial"] if serial else [])
     if len(given) > 1:
         raise ConfigError(f"choose one executor option, got {' and '.join(given)}")
+    tls = {"--tls-ca-file": tls_ca_file, "--tls-cert": tls_cert, "--tls-key": tls_key}
+    named = [name for name, v in tls.items() if v is not None]
+    if named and (scheduler is None or not scheduler.startswith("tls://")):
+        raise ConfigError(f"{named[0]} needs --scheduler tls://HOST:PORT, got --scheduler {scheduler}")
+    if named and (tls_ca_file is None or tls_cert is None):
+        missing = "--tls-ca-file" if tls_ca_file is None else "--tls-cert"
+        raise ConfigError(
+            f"{' and '.join(named)} without {missing}: mutual TLS needs the CA and a certificate"
+        )
     if serial:
         return SerialExecutor()
     if scheduler is not None:
-        return DaskExecutor(address=scheduler)
+        security = tls_security(tls_ca_file, tls_cert, tls_key) if named else None
+        return DaskExecutor(address=scheduler, security=security)
     if dask_local is not None:
         return DaskExecutor(n_local=dask_local)
     return ProcessPoolExecutor(workers, start_method)

@@ -17,6 +17,9 @@ import typer
 from ahv.cli.common import (
     CalibrationOption,
     JsonOption,
+    TlsCaFileOption,
+    TlsCertOption,
+    TlsKeyOption,
     calibration_reference,
     command,
     emit,
@@ -93,8 +96,15 @@ def campaign(
         int | None, typer.Option(help="Local process pool of N workers (default: one per core).")
     ] = None,
     scheduler: Annotated[
-        str | None, typer.Option(help="Run on an existing Dask cluster: tcp://HOST:PORT.")
+        str | None,
+        typer.Option(
+            help="Run on an existing Dask cluster: tcp://HOST:PORT (unencrypted, open to any client) or "
+            "tls://HOST:PORT (with --tls-* or Dask's TLS configuration)."
+        ),
     ] = None,
+    tls_ca_file: TlsCaFileOption = None,
+    tls_cert: TlsCertOption = None,
+    tls_key: TlsKeyOption = None,
     dask_local: Annotated[
         int | None, typer.Option(help="Run on a Dask LocalCluster of N worker processes on 127.0.0.1.")
     ] = None,
@@ -137,7 +147,10 @@ def campaign(
             raise ConfigError(f"--seed={seed} must be >= 0")
         if workers is not None and workers < 1:
             raise ConfigError(f"--workers={workers} must be >= 1")
-        executor = make_executor(workers=workers, scheduler=scheduler, dask_local=dask_local, serial=serial)
+        executor = make_executor(
+            workers=workers, scheduler=scheduler, dask_local=dask_local, serial=serial,
+            tls_ca_file=tls_ca_file, tls_cert=tls_cert, tls_key=tls_key,
+        )  # fmt: skip
         base_calibration = spec.base_scenario().calibration
     except ConfigError as exc:
         raise InputError(str(exc)) from None

@@ -22,6 +22,9 @@ from ahv.errors import AhvError, ConfigError, InputError
 __all__ = [
     "CalibrationOption",
     "JsonOption",
+    "TlsCaFileOption",
+    "TlsCertOption",
+    "TlsKeyOption",
     "VehicleOption",
     "ViscousOption",
     "calibration_option_value",
@@ -46,6 +49,17 @@ CalibrationOption = Annotated[
         help="Calibration factors: a shipped name (see `ahv calibrations`, e.g. chen2020-matched), a TOML "
         "file with a [calibration] table, or none (default: the vehicle's own, first-principles).",
     ),
+]
+
+# a tls:// Dask scheduler: the client's side of mutual TLS (docs/campaigns.md, "A secured cluster")
+TlsCaFileOption = Annotated[
+    Path | None, typer.Option("--tls-ca-file", help="The cluster's CA certificate (PEM), for tls://.")
+]
+TlsCertOption = Annotated[
+    Path | None, typer.Option("--tls-cert", help="This client's certificate (PEM), signed by that CA.")
+]
+TlsKeyOption = Annotated[
+    Path | None, typer.Option("--tls-key", help="This client's private key (PEM; omit if in --tls-cert).")
 ]
 
 
