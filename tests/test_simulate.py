@@ -207,6 +207,7 @@ def test_plant_trim_is_computed_once_per_force_model_and_condition(monkeypatch):
     real_trim = sim_mod.trim
     monkeypatch.setattr(sim_mod, "trim", lambda *a, **k: calls.append(a[1:]) or real_trim(*a, **k))
     monkeypatch.setattr(sim_mod, "_TRIMS", {})
+    monkeypatch.setenv("AHV_TRIM_CACHE", "0")  # this process's memo alone (disk: tests/test_trim_store.py)
     fm = ForceModel()
     base = direct("fig3", duration_s=0.05)
     first = simulate(base, force_model=fm)

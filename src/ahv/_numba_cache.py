@@ -15,6 +15,7 @@ still wins when set. Directories of other keys untouched for :data:`PRUNE_AFTER_
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import shutil
@@ -23,15 +24,16 @@ import time
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
-__all__ = ["PRUNE_AFTER_DAYS", "cache_dir", "configure", "source_hash"]
+__all__ = ["PRUNE_AFTER_DAYS", "cache_base", "cache_dir", "code_key", "configure", "prune", "source_hash"]
 
 PRUNE_AFTER_DAYS = 30
 """Cache directories of other keys not modified for this long are removed (choice: a month of other
 versions or branches stays compiled; each directory holds a few tens of MB)."""
 
 
+@functools.cache
 def source_hash() -> str:
-    """SHA-256 (first 16 hex digits) of the package's Python sources, paths included (~10 ms)."""
+    """SHA-256 (first 16 hex digits) of the package's Python sources, paths included (~10 ms, once)."""
     root = Path(__file__).resolve().parent
     digest = hashlib.sha256()
     for path in sorted(root.rglob("*.py")):
@@ -40,25 +42,33 @@ def source_hash() -> str:
     return digest.hexdigest()[:16]
 
 
-def cache_dir() -> Path:
-    """The numba cache directory of this ``ahv`` (module docstring)."""
+def cache_base() -> Path:
+    """ahv's cache root: ``$AHV_CACHE_DIR`` if set, else ``platformdirs.user_cache_dir("ahv")``."""
+    env = os.environ.get("AHV_CACHE_DIR")
+    if env:
+        return Path(env)
+    import platformdirs
+
+    return Path(platformdirs.user_cache_dir("ahv"))
+
+
+def code_key() -> str:
+    """``<ahv version>-<source hash>``: what names the caches of things the code computes."""
     from ahv import __version__
 
+    return f"{__version__}-{source_hash()}"
+
+
+def cache_dir() -> Path:
+    """The numba cache directory of this ``ahv`` (module docstring)."""
     try:
         numba_version = version("numba")
     except PackageNotFoundError:  # pragma: no cover - numba is a dependency
         numba_version = "unknown"
-    env = os.environ.get("AHV_CACHE_DIR")
-    if env:
-        base = Path(env)
-    else:
-        import platformdirs
-
-        base = Path(platformdirs.user_cache_dir("ahv"))
-    return base / "numba" / f"{__version__}-{source_hash()}-numba{numba_version}"
+    return cache_base() / "numba" / f"{code_key()}-numba{numba_version}"
 
 
-def _prune(current: Path) -> None:
+def prune(current: Path) -> None:
     """Remove the sibling key directories of ``current`` not modified for :data:`PRUNE_AFTER_DAYS`."""
     cutoff = time.time() - PRUNE_AFTER_DAYS * 86_400
     try:
@@ -87,7 +97,7 @@ def configure() -> str:
         path.mkdir(parents=True, exist_ok=True)
     except OSError:  # an unwritable cache location: numba's default (beside the sources)
         return ""
-    _prune(path)
+    prune(path)
     try:
         os.utime(path)  # in use: another version's pruning keeps it
     except OSError:

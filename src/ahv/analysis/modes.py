@@ -37,7 +37,6 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 
 import numpy as np
-import scipy.linalg
 
 __all__ = ["FLEX_STATES", "LABEL_ORDER", "PAPER_TABLE_2", "Mode", "match_modes", "modes", "modes_table"]
 
@@ -203,6 +202,8 @@ def modes(lin) -> list[Mode]:
     a = np.asarray(lin.A, dtype=float)
     names = tuple(lin.state_names)
     model = str(getattr(lin, "model", ""))
+    import scipy.linalg  # here: ~0.2 s of every command's start otherwise (ahv.analysis imports modes)
+
     w, vl, vr = scipy.linalg.eig(a, left=True, right=True)
     out = []
     for i, lam in enumerate(w):

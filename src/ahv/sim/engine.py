@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import dataclasses
 import math
 import sys
 import threading
@@ -34,6 +35,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ahv._jit import plain
+from ahv.analysis import trim_store
 from ahv.analysis.trim import trim
 from ahv.control.interface import (
     COMMANDS,
@@ -148,7 +150,8 @@ def _plant_trim(model: str, fm, table, mach: float, altitude_m: float, actuators
     is computed once per worker. The force model is identified by its content (the vehicle's hash, with
     its calibration, and the force options), so a fresh default ``ForceModel()`` per call (what
     :meth:`ClosedLoop.from_scenario` builds without one) finds its trim too; the table by identity (an entry
-    holds its table, so the id is not reused while the entry lives).
+    holds its table, so the id is not reused while the entry lives). Across processes the trims are kept on
+    disk (:mod:`ahv.analysis.trim_store`), the table identified by its cache key and eta extrapolation.
     """
     options = tuple(sorted(fm.options.to_dict().items()))
     act = actuators or ActuatorParams()
@@ -156,7 +159,20 @@ def _plant_trim(model: str, fm, table, mach: float, altitude_m: float, actuators
     hit = _TRIMS.get(key)
     if hit is not None and hit[0] is table:
         return hit[1]
-    op = trim(DynamicModel(model, fm, table=table), mach, altitude_m, actuators=act)
+    # across processes: the table by its content key (a table without one, built in memory, is not stored)
+    table_key = "direct" if table is None else table.attrs.get("cache_key")
+    disk_key = None
+    if table_key is not None:
+        table_id = [table_key, None if table is None else table.eta_extrapolation]
+        disk_key = {
+            "model": model, "vehicle": fm.vehicle.hash(), "options": dict(options), "table": table_id,
+            "mach": float(mach), "altitude_m": float(altitude_m), "actuators": dataclasses.asdict(act),
+        }  # fmt: skip
+    op = trim_store.load(disk_key) if disk_key is not None else None
+    if op is None:
+        op = trim(DynamicModel(model, fm, table=table), mach, altitude_m, actuators=act)
+        if disk_key is not None:
+            trim_store.store(disk_key, op)
     if len(_TRIMS) >= _TRIMS_MAX:
         _TRIMS.pop(next(iter(_TRIMS)))
     _TRIMS[key] = (table, op)
