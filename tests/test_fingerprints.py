@@ -196,3 +196,20 @@ if __name__ == "__main__":
         _write()
     else:
         sys.exit("usage: python tests/test_fingerprints.py --write")
+
+
+@pytest.mark.parametrize(
+    ("scenario", "settle_s", "phi_limited_s"),
+    [("fig3", 52.5, 47.52), ("fig4", 56.1, 33.98)],
+)
+def test_the_side_effects_docs_dynamics_md_quotes(scenario, settle_s, phi_limited_s):
+    """docs/dynamics.md, "Calibration of the open choices towards Table 1": with the default viscous
+    friction and eta_c = 0.82 the paper's controller settles fig3's velocity within 1 m/s after 52.5 s (the
+    paper: 40-50 s) with Phi at its 0.55 limit for 47.5 s, fig4's after 56.1 s (direct forces; measured
+    2026-12-25; the doc rounds to 0.1 s: that is the tolerance, 5 of fig3's 10-ms samples)."""
+    from ahv.sim.metrics import compute_metrics
+
+    result = simulate_run(scenario, None, "direct")
+    assert compute_metrics(result)["V_settling_time_1ms_s"] == pytest.approx(settle_s, abs=0.05)
+    phi, dt = result["phi"], np.diff(result.t)
+    assert float(np.sum(dt[phi[:-1] >= 0.55 - 1e-6])) == pytest.approx(phi_limited_s, abs=0.1)
