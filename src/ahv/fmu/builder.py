@@ -43,12 +43,13 @@ for _path in reversed([p for p in os.environ.get("{PYTHONPATH_ENV}", "").split(o
     if _path not in sys.path:
         sys.path.insert(0, _path)
 try:
-    from ahv.fmu.slave import AhvPlant
+    from ahv.fmu.slave import ENTRY_GLOBALS, AhvPlant
 except ImportError as _exc:
     raise ImportError(
         "this FMU needs a Python with ahv[fmu] installed (pip install 'ahv[fmu]'), or ${PYTHONPATH_ENV} set "
         f"to the directory that holds the ahv package; the host's Python {{sys.executable}} says: {{_exc}}"
     ) from None
+ENTRY_GLOBALS.append(globals())  # PythonFMU 0.7.0 releases this namespace once per run (ahv.fmu.slave)
 
 __all__ = ["AhvPlant"]
 '''

@@ -43,6 +43,14 @@ extra references a host that retries a failed initialisation crashes (a segfault
 reproduced on a toy FMU). The fix belongs upstream (``PySlaveInstance::cleanPyObject`` should null the
 pointers); a failed initialisation keeps a few objects alive until the process ends."""
 
+ENTRY_GLOBALS: list[dict] = []
+"""The entry script's module namespace, once per execution of the script (:data:`ahv.fmu.builder.SCRIPT`).
+PythonFMU 0.7.0's wrapper executes the entry script in its module's namespace at every ``fmi2Instantiate``
+and then releases that namespace, a borrowed reference (``Py_DECREF(pGlobals)`` in ``findClass``): without a
+reference per execution the module's namespace is freed after the first instantiations and the next one
+reads freed memory (a crash, the second run of a host; reproduced here: the second instantiation in a
+process segfaulted). The fix belongs upstream; each instantiation keeps one reference to one dict."""
+
 
 class _Hold:
     """The loop's controller: none (the FMU's inputs hold the actuator commands). It declares
