@@ -140,7 +140,8 @@ def test_units_and_start_values_in_the_description(fmus):
     )  # fmt: skip
     assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
     assert float(by["mach"].start) == 8.0 and by["model"].start == "strong"
-    assert {u.name for u in md.unitDefinitions} == {"1", "m", "m/s", "rad", "rad/s", "1/s"}
+    assert {u.name for u in md.unitDefinitions} == {"1", "m", "m/s", "rad", "rad/s", "rad/s2", "1/s"}
+    assert (by["q_dot_dist"].unit, float(by["q_dot_dist"].start)) == ("rad/s2", 0.0)
 
 
 # --- FMPy ---
@@ -297,6 +298,59 @@ def test_an_envelope_exit_is_an_fmi_status_naming_the_variable(fmus):
     assert len(errors) == 1 and "envelope" in errors[0] and "variable alpha" in errors[0], host.log
     assert host.slave.getBooleanStatus(3)  # fmi2Terminated
     host.slave.freeInstance()
+
+
+def test_disturbance_inputs_act_as_held_rates(fmus):
+    """A q-dot disturbance input of 0.01 rad/s^2 held for 50 ms from the trim gives q = 0.01 x 0.05 (the
+    aerodynamic response changes that by ~1 % this early); an alpha-dot one of 1e-3 rad/s gives
+    dalpha = 5e-5 rad. With the disturbance parameter on, a non-zero input is refused."""
+    for name, measured, rate in (("q_dot_dist", "q", 0.01), ("alpha_dot_dist", "alpha", 1e-3)):
+        host = Host(fmus["rigid"])
+        host.start()
+        before = host.get(measured)[0]
+        host.slave.setReal([host.vr[name]], [rate])
+        for k in range(5):
+            host.slave.doStep(currentCommunicationPoint=k * H, communicationStepSize=H)
+        assert host.get(measured)[0] - before == pytest.approx(rate * 0.05, rel=0.05), name
+        host.close()
+    host = Host(fmus["rigid"])
+    host.slave.setupExperiment(startTime=0.0)
+    host.slave.enterInitializationMode()
+    host.slave.setBoolean([host.vr["disturbance"]], [True])
+    host.slave.exitInitializationMode()
+    host.slave.setReal([host.vr["q_dot_dist"]], [0.01])
+    with pytest.raises(FMICallException):
+        host.slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=H)
+    assert any("need the parameter disturbance = false" in m for _, m in host.log), host.log
+    host.slave.freeInstance()
+
+
+HOST_ONLY = textwrap.dedent("""
+    import sys
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    md = read_model_description({fmu!r})
+    s = FMU2Slave(guid=md.guid, unzipDirectory=extract({fmu!r}), modelIdentifier="AhvPlant", instanceName="a")
+    assert "ahv" not in sys.modules
+    s.instantiate()
+    print(sys.modules["ahv"].__file__)
+    s.freeInstance()
+""")
+
+
+def test_ahv_fmu_pythonpath_points_the_fmu_at_an_ahv(fmus, tmp_path):
+    """A host that has not imported ahv: the FMU imports it from AHV_FMU_PYTHONPATH first (here the tree
+    under test, in a process without PYTHONPATH)."""
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"} | {
+        "AHV_FMU_PYTHONPATH": str(ROOT / "src")
+    }
+    code = HOST_ONLY.format(fmu=str(fmus["rigid"]))
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, env=env,
+                       cwd=tmp_path)  # fmt: skip
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert Path(r.stdout.strip()).resolve() == ROOT / "src" / "ahv" / "__init__.py"
 
 
 # --- bad parameters ---

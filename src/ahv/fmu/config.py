@@ -145,14 +145,18 @@ def _fmi(unit: str) -> str:
 
 
 INPUTS = (
+    ("delta_e_cmd", "rad", "Elevator command (trailing edge down positive), held over a communication step."),
+    ("phi_cmd", "1", "Fuel-to-air equivalence ratio command, held over a communication step."),
     (
-        "delta_e_cmd",
-        "rad",
-        "Elevator command (trailing edge down positive), held over the communication step.",
+        "alpha_dot_dist",
+        "rad/s",
+        "Additive disturbance on alpha-dot (as Eq. 57), held; 0 with disturbance on.",
     ),
-    ("phi_cmd", "1", "Fuel-to-air equivalence ratio command, held over the communication step."),
+    ("q_dot_dist", "rad/s2", "Additive disturbance on q-dot (as Eq. 58), held; 0 with disturbance on."),
 )
-"""(name, unit, description) of the inputs; their start values are the trim inputs."""
+"""(name, unit, description) of the inputs: the actuator commands (start values: the trim inputs) and the
+optional disturbances (start values 0; the kernel has one disturbance per channel, so they need the
+``disturbance`` parameter off)."""
 
 _OUTPUT_TEXT = {
     "V": "Velocity.",

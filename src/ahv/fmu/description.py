@@ -31,6 +31,7 @@ BASE_UNITS = {
     "m/s": {"m": 1, "s": -1},
     "rad": {"rad": 1},
     "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
     "1/s": {"s": -1},
 }
 """Each unit an ``ahv`` FMU uses, as exponents of FMI's base units."""

@@ -101,6 +101,7 @@ class AhvPlant(Fmi2Slave):
         self._loop = None
         self._prepare(cfg)  # a failure here fails fmi2Instantiate (and the export)
         self.delta_e_cmd, self.phi_cmd = self.delta_e_trim, self.phi_trim
+        self.alpha_dot_dist = self.q_dot_dist = 0.0
         for name, _, text in INPUTS:
             self.register_variable(Real(name, causality=Fmi2Causality.input, description=text))
         for k, (name, _, text) in enumerate(OUTPUTS):
@@ -155,7 +156,7 @@ class AhvPlant(Fmi2Slave):
             raise FmuSetupError(f"ahv FMU ({cfg.describe()}): {type(exc).__name__}: {why}") from None
         self._cfg, self._loop = cfg, loop
         b = loop.bundles()
-        self._state_y, self._apw = b.state.y, b.state.apw
+        self._state_y, self._apw, self._dist = b.state.y, b.state.apw, b.dist
         self.delta_e_trim, self.phi_trim = (float(u) for u in loop.trim.u)
         self._refresh()
 
@@ -211,10 +212,13 @@ class AhvPlant(Fmi2Slave):
             )
         if loop.status.stopped:
             return self._refuse(f"the run has ended ({loop.status.kind}): {loop.status.message}")
-        if not (math.isfinite(self.delta_e_cmd) and math.isfinite(self.phi_cmd)):
-            return self._refuse(
-                f"inputs delta_e_cmd={self.delta_e_cmd!r}, phi_cmd={self.phi_cmd!r} must be finite"
-            )
+        inputs = (self.delta_e_cmd, self.phi_cmd, self.alpha_dot_dist, self.q_dot_dist)
+        if not all(math.isfinite(u) for u in inputs):
+            names = ", ".join(f"{n}={u!r}" for (n, _, _), u in zip(INPUTS, inputs, strict=True))
+            return self._refuse(f"inputs {names} must be finite")
+        why = self._hold_disturbance(self.alpha_dot_dist, self.q_dot_dist)
+        if why:
+            return self._refuse(why)
         status = loop.step(self.delta_e_cmd, self.phi_cmd, n)
         self._refresh()
         if status.kind == "running":
@@ -225,12 +229,31 @@ class AhvPlant(Fmi2Slave):
             message += f" [variable {d['variable']} = {d['value']:.6g}, valid range {d['valid_range']}]"
         return self._refuse(message)
 
+    def _hold_disturbance(self, alpha_dot: float, q_dot: float) -> str:
+        """Hold the disturbance inputs over the step: Eq. (57)-(58)'s ``A sin(omega t + phase)`` with
+        ``omega = 0``, ``phase = pi/2`` (``sin`` is exactly 1 there), written into the loop's disturbance
+        array. Choice: reuse the kernel's disturbance rather than add a term to the dynamics, because then
+        the plant stays ``ahv simulate``'s; the price is one disturbance per channel (with the
+        ``disturbance`` parameter on, the inputs must be 0). A reason to refuse the step, or ""."""
+        if self._cfg.disturbance:
+            if alpha_dot != 0.0 or q_dot != 0.0:
+                return "the inputs alpha_dot_dist and q_dot_dist need the parameter disturbance = false"
+            return ""
+        from ahv.sim.closed_loop import DIST
+
+        d = self._dist
+        d[DIST.ENABLED] = 1.0 if (alpha_dot != 0.0 or q_dot != 0.0) else 0.0
+        d[DIST.ALPHA_AMPLITUDE], d[DIST.Q_AMPLITUDE] = alpha_dot, q_dot
+        d[DIST.ALPHA_OMEGA] = d[DIST.Q_OMEGA] = 0.0
+        d[DIST.ALPHA_PHASE] = d[DIST.Q_PHASE] = 0.5 * math.pi
+        return ""
+
     # --- FMU state ----------------------------------------------------------------------------------------
     def _get_fmu_state(self) -> dict[str, Any]:
         """The loop's snapshot, the inputs held and the parameters it belongs to."""
         return {
             "loop": self._loop.snapshot(),
-            "inputs": (self.delta_e_cmd, self.phi_cmd),
+            "inputs": (self.delta_e_cmd, self.phi_cmd, self.alpha_dot_dist, self.q_dot_dist),
             "config": self._cfg,
         }
 
@@ -240,7 +263,7 @@ class AhvPlant(Fmi2Slave):
                 FmuSetupError("ahv FMU: fmi2SetFMUstate: the state is of an FMU with other parameters")
             )
         self._loop.restore(state["loop"])
-        self.delta_e_cmd, self.phi_cmd = state["inputs"]
+        self.delta_e_cmd, self.phi_cmd, self.alpha_dot_dist, self.q_dot_dist = state["inputs"]
         self._refresh()
 
     @staticmethod
