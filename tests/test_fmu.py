@@ -131,6 +131,26 @@ def test_pythonfmu_alone_still_misses_initial_unknowns(fmus, tmp_path):
     assert missing_initial_unknowns(plant.to_xml({})) == []
 
 
+def test_an_fmu_of_another_interface_is_refused(fmus, tmp_path):
+    """The host addresses variables by value reference: an FMU whose description an ahv with other
+    variables wrote (here: its recorded list edited) is refused at instantiation, naming the remedy."""
+    from ahv.fmu.config import FmuSetupError, variable_names
+    from ahv.fmu.slave import AhvPlant
+
+    with zipfile.ZipFile(fmus["rigid"]) as z:
+        z.extractall(tmp_path)
+    md = read_model_description(str(fmus["rigid"]))
+    assert (
+        tuple(v.name for v in sorted(md.modelVariables, key=lambda v: v.valueReference)) == variable_names()
+    )
+    cfg = tmp_path / "resources" / "ahv_fmu.json"
+    data = json.loads(cfg.read_text())
+    data["variables"] = data["variables"][2:]
+    cfg.write_text(json.dumps(data))
+    with pytest.raises(FmuSetupError, match="export it again with `ahv export-fmu`"):
+        AhvPlant(instance_name="t", resources=str(tmp_path / "resources"))
+
+
 def test_units_and_start_values_in_the_description(fmus):
     md = read_model_description(str(fmus["strong"]))
     by = {v.name: v for v in md.modelVariables}

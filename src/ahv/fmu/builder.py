@@ -22,7 +22,7 @@ from pathlib import Path
 
 import ahv
 from ahv.errors import OutputPathError
-from ahv.fmu.config import FmuConfig
+from ahv.fmu.config import FmuConfig, variable_names
 from ahv.fmu.slave import CONFIG_FILE
 
 __all__ = ["ENTRY_MODULE", "PYTHONPATH_ENV", "SCRIPT", "build_fmu"]
@@ -94,7 +94,11 @@ def build_fmu(config: FmuConfig, out: str | os.PathLike[str]) -> Path:
         script = Path(tmp) / f"{ENTRY_MODULE}.py"
         script.write_text(SCRIPT, encoding="utf-8")
         params = Path(tmp) / CONFIG_FILE
-        meta = {"parameters": config.model_dump(), "ahv_version": ahv.__version__}
+        meta = {
+            "parameters": config.model_dump(),
+            "ahv_version": ahv.__version__,
+            "variables": variable_names(),
+        }
         params.write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
         sys.modules.pop(ENTRY_MODULE, None)
         try:

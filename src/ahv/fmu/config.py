@@ -34,6 +34,7 @@ __all__ = [
     "UNITS",
     "FmuConfig",
     "FmuSetupError",
+    "variable_names",
 ]
 
 DT_S = 0.001
@@ -210,3 +211,9 @@ a boolean)."""
 
 UNITS = {name: unit for name, unit, _ in (*INPUTS, *OUTPUTS, *CALCULATED, *PARAMETERS) if unit}
 """The unit of every Real variable by name."""
+
+
+def variable_names() -> tuple[str, ...]:
+    """The FMU's variables in value-reference order: inputs, outputs, calculated parameters, parameters
+    (the order :class:`ahv.fmu.slave.AhvPlant` registers them in; the export records it)."""
+    return tuple(name for name, _, _ in (*INPUTS, *OUTPUTS, *CALCULATED, *PARAMETERS))

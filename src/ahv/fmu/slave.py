@@ -27,7 +27,18 @@ from typing import Any
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from ahv.fmu.config import CALCULATED, DT_S, INPUTS, OUTPUTS, PARAMETERS, UNITS, FmuConfig, FmuSetupError
+import ahv
+from ahv.fmu.config import (
+    CALCULATED,
+    DT_S,
+    INPUTS,
+    OUTPUTS,
+    PARAMETERS,
+    UNITS,
+    FmuConfig,
+    FmuSetupError,
+    variable_names,
+)
 
 __all__ = ["CONFIG_FILE", "AhvPlant"]
 
@@ -67,7 +78,11 @@ class _Hold:
 
 
 def read_config(resources: str | None) -> FmuConfig:
-    """The exported parameters from ``resources/ahv_fmu.json`` (defaults without a resources folder)."""
+    """The exported parameters from ``resources/ahv_fmu.json`` (defaults without a resources folder).
+
+    The file also lists the variables the FMU's model description was written with (in value-reference
+    order); an FMU exported by an ``ahv`` whose interface differs from this one is refused
+    (:class:`FmuSetupError`: export it again), because the host addresses variables by value reference."""
     if resources is None:
         return FmuConfig()
     path = Path(resources) / CONFIG_FILE
@@ -75,6 +90,12 @@ def read_config(resources: str | None) -> FmuConfig:
         data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
         raise FmuSetupError(f"ahv FMU: cannot read its parameters {path}: {exc}") from None
+    exported = data.get("variables")
+    if exported is not None and tuple(exported) != variable_names():
+        raise FmuSetupError(
+            f"ahv FMU: exported by ahv {data.get('ahv_version', '?')} with other variables than this ahv "
+            f"{ahv.__version__} has (value references differ): export it again with `ahv export-fmu`"
+        )
     return FmuConfig.checked(data.get("parameters", {}))
 
 
