@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from ahv.progress import run_each
 from ahv.units import DEG
 
 __all__ = ["Evaluation", "evaluate"]
@@ -138,18 +139,6 @@ def evaluate(policy, n_episodes: int = 100, seed: int = 0, tail_s: float = 10.0,
             termination[k] = str(end.get("variable") or end.get("reason", "error"))
 
     name = getattr(policy, "name", type(policy).__name__)
-    if progress:
-        from rich.console import Console
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-        columns = (TextColumn(f"evaluate {name}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
-        with Progress(*columns, console=Console(stderr=True)) as bar:
-            task = bar.add_task("episodes", total=n_episodes)
-            for k in range(n_episodes):
-                episode(k)
-                bar.advance(task)
-    else:
-        for k in range(n_episodes):
-            episode(k)
+    run_each(n_episodes, episode, f"evaluate {name}", show=progress)
     return Evaluation(name, metrics, truncated, termination, seeds,
                       "h [m]" if alt else "alpha [deg]")  # fmt: skip

@@ -20,6 +20,7 @@ from ahv.errors import (
     ConfigError,
 )
 from ahv.forces.model import ForceModel, choking_limit_kernel, forces_kernel
+from ahv.progress import run_each
 from ahv.provenance import git_revision
 from ahv.table.forcetable import DEFAULT_SOURCE, SCHEMA_VERSION, ForceTable
 from ahv.table.grid import N_AXES, N_OUT, TableGrid, resolve_grid
@@ -306,25 +307,7 @@ def _build(model: ForceModel, grid: str | TableGrid, progress: bool, source: str
         block[:] = block.astype(np.float32)  # the storage precision (ForceTable, file schema)
 
     t0 = time.perf_counter()
-    if progress:
-        from rich.console import Console
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-        columns = (
-            TextColumn("force table"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("slabs"),
-            TimeRemainingColumn(),
-        )
-        with Progress(*columns, console=Console(stderr=True), transient=False) as bar:
-            task = bar.add_task("build", total=n_chunks)
-            for c in range(n_chunks):
-                run(c)
-                bar.advance(task)
-    else:
-        for c in range(n_chunks):
-            run(c)
+    run_each(n_chunks, run, "force table", "slabs", show=progress)
     elapsed = time.perf_counter() - t0
     bad = status == -1
     if bad.any():  # keep NaN, record it, say so
