@@ -145,15 +145,19 @@ def parse_path(path: str) -> tuple[str | int, ...]:
     return tuple(parts)
 
 
-def field_info(scenario: BaseModel, path: str) -> tuple[Any, Any, tuple[float, bool, float, bool]]:
+def field_info(
+    scenario: BaseModel, path: str, what: str = "scenario"
+) -> tuple[Any, Any, tuple[float, bool, float, bool]]:
     """Resolve ``path`` on a scenario instance: its current value, its type and its valid range.
 
     Parameters
     ----------
     scenario : pydantic.BaseModel
-        The (base) scenario.
+        The (base) scenario, or another model (``ahv tune`` resolves controller fields with it).
     path : str
         Dotted path (:func:`parse_path`).
+    what : str
+        What ``scenario`` is, for messages (``"scenario"``, ``"controller"``).
 
     Returns
     -------
@@ -186,12 +190,11 @@ def field_info(scenario: BaseModel, path: str) -> tuple[Any, Any, tuple[float, b
             node = node[key]
             continue
         if not isinstance(node, BaseModel):
-            raise ConfigError(f"{where}: {_join(keys[:depth]) or 'scenario'} has no fields")
+            raise ConfigError(f"{where}: {_join(keys[:depth]) or what} has no fields")
         fields = type(node).model_fields
         if key not in fields:
             raise ConfigError(
-                f"{where}: no such scenario field; {_join(keys[:depth]) or 'scenario'} has "
-                f"{', '.join(fields)}"
+                f"{where}: no such {what} field; {_join(keys[:depth]) or what} has {', '.join(fields)}"
             )
         annotation, meta = fields[key].annotation, list(fields[key].metadata)
         node = getattr(node, key)
@@ -573,6 +576,10 @@ class Campaign(_Model):
         What to save.
     max_retries : int, default 2
         Re-runs of a run whose worker process died (bounded; then the run is recorded as ``error``).
+    controller : dict, optional
+        A ``[controller]`` table applied over the base scenario's controller before the overrides
+        (:meth:`ahv.sim.scenario.Scenario.with_controller`; ``ahv campaign --controller``, and every trial
+        of ``ahv tune``). Absent: the scenario's own controller.
     """
 
     name: str = Field(min_length=1)
@@ -586,6 +593,7 @@ class Campaign(_Model):
     criteria: Criteria = Criteria()
     output: Output = Output()
     max_retries: int = Field(2, ge=0, le=20)
+    controller: dict[str, Any] | None = None
 
     _base_dir: Path | None = PrivateAttr(default=None)
 
@@ -657,6 +665,8 @@ class Campaign(_Model):
             base = load_scenario(ref_arg)
         except ConfigError as exc:
             raise ConfigError(f"scenario: {exc}") from None
+        if self.controller is not None:
+            base = base.with_controller(self.controller, "controller")
         if not self.overrides:
             return base
         data = _mutable(base.model_dump())

@@ -148,9 +148,12 @@ class CampaignPlan:
         k = campaign.decimation(base)
         channels = campaign.output.channels if campaign.output.trajectories else ()
         time = _time_grid(base)[::k] if campaign.output.trajectories else np.empty(0)
+        dump = campaign.model_dump(mode="json")
+        if dump.get("controller") is None:  # the fingerprint of a campaign without one is as before
+            dump.pop("controller", None)
         ident = {
             "format": FORMAT_VERSION,
-            "campaign": campaign.model_dump(mode="json"),
+            "campaign": dump,
             "base_scenario": base.to_dict(),
             "runs": n_runs,
             "seed": seed_,
@@ -188,11 +191,33 @@ class CampaignPlan:
         except ValidationError as exc:
             raise ConfigError(format_validation_error(exc, f"run {i}")) from None
 
-    def task(self, i: int, fault=None):
-        """The :class:`~ahv.campaign.worker.RunTask` of run ``i``."""
+    def task(self, i: int, fault=None, *, controller: dict[str, Any] | None = None, index: int | None = None,
+             channels: tuple[str, ...] | None = None):  # fmt: skip
+        """The :class:`~ahv.campaign.worker.RunTask` of run ``i``.
+
+        Parameters
+        ----------
+        i : int
+            The run (its dispersion values).
+        fault : Fault, optional
+            Fault injection (tests).
+        controller : dict, optional
+            A complete ``[controller]`` table (a validated config's ``model_dump()``) flying this run instead
+            of the base scenario's: the same dispersed run under another controller (``ahv tune``'s common
+            random numbers).
+        index : int, optional
+            The task's index (default ``i``): the executors key their runs by it, so a caller that hands out
+            the same run under several controllers gives each a distinct index.
+        channels : tuple of str, optional
+            Channels to return (default the campaign's; ``()``: metrics only).
+        """
         from ahv.campaign.worker import RunTask
 
-        return RunTask(i, self.scenario_data(i), self.channels, self.decimation, fault)
+        data = self.scenario_data(i)
+        if controller is not None:
+            data["controller"] = copy.deepcopy(controller)
+        keep = self.channels if channels is None else tuple(channels)
+        return RunTask(i if index is None else index, data, keep, self.decimation, fault)
 
     def identity(self) -> dict[str, Any]:
         """What identifies the campaign's results (for the resume manifest and the netCDF attributes)."""

@@ -16,9 +16,11 @@ import typer
 
 from ahv.cli.common import (
     CalibrationOption,
+    ControllerOption,
     JsonOption,
     calibration_reference,
     command,
+    controller_table,
     emit,
     warn_calibration,
 )
@@ -28,9 +30,16 @@ __all__ = ["RichProgress", "campaign"]
 
 
 class RichProgress:
-    """A rich progress bar on stderr: runs done / total, failures, elapsed time and ETA."""
+    """A rich progress bar on stderr: runs done / total, failures, elapsed time and ETA.
 
-    def __init__(self) -> None:
+    Parameters
+    ----------
+    title : str
+        The command named on the first line (``ahv tune`` shares the bar).
+    """
+
+    def __init__(self, title: str = "ahv campaign") -> None:
+        self._title = title
         from rich.console import Console
         from rich.progress import (
             BarColumn,
@@ -57,7 +66,7 @@ class RichProgress:
 
     def start(self, total: int, done: int, failed: int, executor: str) -> None:
         self._failures = failed
-        self._progress.console.print(f"ahv campaign: {total} runs ({done} already done) on {executor}")
+        self._progress.console.print(f"{self._title}: {total} runs ({done} already done) on {executor}")
         self._progress.start()
         self._task = self._progress.add_task("preparing", total=total, completed=done, failures=failed)
 
@@ -111,6 +120,7 @@ def campaign(
     ] = None,
     list_: Annotated[bool, typer.Option("--list", help="List the built-in campaigns and exit.")] = False,
     calibration: CalibrationOption = None,
+    controller: ControllerOption = None,
     json_out: JsonOption = False,
 ) -> None:
     """Run a Monte Carlo robustness campaign: dispersed runs of a scenario, pass/fail, netCDF + HTML summary.
@@ -125,12 +135,17 @@ def campaign(
         raise InputError("give a campaign TOML file or a built-in name (see ahv campaign --list)")
     from ahv.campaign.config import load_campaign
     from ahv.campaign.executors import make_executor
+    from ahv.sim.scenario import merge_controller
 
     try:
         spec = load_campaign(file)
         if calibration is not None:  # an override of the base scenario's calibration field
             overrides = dict(spec.overrides) | {"calibration": calibration_reference(calibration)}
             spec = spec.replace(overrides=overrides)
+        table = controller_table(controller)
+        if table is not None:  # over the base scenario's controller (and over the file's own table)
+            spec = spec.replace(controller=table if spec.controller is None else
+                                merge_controller(spec.controller, table))  # fmt: skip
         if runs is not None and runs < 1:
             raise ConfigError(f"--runs={runs} must be >= 1")
         if seed is not None and seed < 0:

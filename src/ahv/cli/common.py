@@ -21,12 +21,14 @@ from ahv.errors import AhvError, ConfigError, InputError
 
 __all__ = [
     "CalibrationOption",
+    "ControllerOption",
     "JsonOption",
     "VehicleOption",
     "ViscousOption",
     "calibration_option_value",
     "calibration_reference",
     "command",
+    "controller_table",
     "emit",
     "fail",
     "force_model",
@@ -47,6 +49,28 @@ CalibrationOption = Annotated[
         "file with a [calibration] table, or none (default: the vehicle's own, first-principles).",
     ),
 ]
+
+ControllerOption = Annotated[
+    str | None,
+    typer.Option(
+        "--controller",
+        help="A [controller] table applied over the scenario's: a shipped name (e.g. ptsmc-robust) or a TOML "
+        "file with a [controller] table (e.g. the best.toml of ahv tune).",
+    ),
+]
+
+
+def controller_table(value: str | None) -> dict[str, Any] | None:
+    """The ``[controller]`` table of a ``--controller`` option (None: no option); a bad name or file is bad
+    input."""
+    if value is None:
+        return None
+    from ahv.sim.scenario import load_controller
+
+    try:
+        return load_controller(value)
+    except ConfigError as exc:
+        raise InputError(str(exc)) from None
 
 
 def calibration_option_value(value: str | None):

@@ -11,9 +11,11 @@ import typer
 
 from ahv.cli.common import (
     CalibrationOption,
+    ControllerOption,
     JsonOption,
     calibration_reference,
     command,
+    controller_table,
     emit,
     warn_calibration,
 )
@@ -60,6 +62,7 @@ def simulate(
     json_out: JsonOption = False,
     plot: Annotated[bool, typer.Option("--plot/--no-plot", help="Write the Fig. 3 / 4 style PNG.")] = True,
     calibration: CalibrationOption = None,
+    controller: ControllerOption = None,
 ) -> None:
     """Run a closed-loop SCENARIO, save the result (also when it stops early) and print its metrics.
 
@@ -81,6 +84,14 @@ def simulate(
         spec = Scenario.model_validate(
             spec.model_dump() | {"calibration": calibration_reference(calibration)}
         )
+    table = controller_table(controller)
+    if table is not None:
+        from ahv.errors import ConfigError
+
+        try:
+            spec = spec.with_controller(table, f"--controller {controller}")
+        except ConfigError as exc:
+            raise InputError(str(exc)) from None
     if spec.calibration is not None:  # its implausible factors and broken limits, one line each
         from ahv.calibration import load_calibration
         from ahv.vehicle import Vehicle

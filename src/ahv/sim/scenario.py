@@ -89,8 +89,11 @@ __all__ = [
     "VelocityRamp",
     "VelocityStep",
     "format_validation_error",
+    "list_controllers",
     "list_scenarios",
+    "load_controller",
     "load_scenario",
+    "merge_controller",
 ]
 
 GAIN_NAMES = GAIN_FIELDS
@@ -99,6 +102,7 @@ GAIN_NAMES = GAIN_FIELDS
 (the same as :class:`ahv.control.SlidingGains`)."""
 
 _SCENARIO_DIR = ("data", "scenarios")
+_CONTROLLER_DIR = ("data", "controllers")
 
 
 class _Model(BaseModel):
@@ -486,6 +490,34 @@ class Scenario(_Model):
 
         return tomli_w.dumps(self.to_dict())
 
+    def with_controller(self, table: dict[str, Any], source: str = "controller") -> Scenario:
+        """This scenario flown by the ``[controller]`` table ``table`` (:func:`merge_controller`), validated.
+
+        Parameters
+        ----------
+        table : dict
+            A ``[controller]`` table, e.g. ``{"gains": {"velocity": {"k2": 0.01}}}`` or ``{"type": "lqr"}``.
+        source : str
+            Prefix of an error message (e.g. the controller file's name).
+
+        Raises
+        ------
+        ConfigError
+            The merged controller is invalid (one line naming the field).
+
+        Examples
+        --------
+        >>> s = load_scenario("fig4").with_controller({"gains": {"velocity": {"k2": 0.01}}})
+        >>> s.controller.alpha_law, s.controller.gains
+        ('parameter_adaptive', {'velocity': {'k2': 0.01}})
+        """
+        data = self.model_dump()
+        data["controller"] = merge_controller(data["controller"], table)
+        try:
+            return Scenario.model_validate(data)
+        except ValidationError as exc:
+            raise ConfigError(format_validation_error(exc, source)) from None
+
     @classmethod
     def from_toml_string(cls, text: str, source: str = "<string>") -> Scenario:
         """Parse and validate a TOML document; errors become :class:`~ahv.errors.ConfigError`."""
@@ -563,6 +595,89 @@ def load_scenario(name_or_path: str | os.PathLike[str]) -> Scenario:
             moved = ctrl.model_copy(update={"object": resolved})
             scenario = scenario.model_copy(update={"controller": moved})
     return scenario
+
+
+def merge_controller(base: dict[str, Any], table: dict[str, Any]) -> dict[str, Any]:
+    """A ``[controller]`` table applied over a scenario's controller (both plain dicts; neither is changed).
+
+    Choice: a table of the same ``type`` (or without ``type``) is merged key by key into the scenario's,
+    nested tables too (``gains.velocity.k2`` changes that gain and keeps the others), because a tuned table
+    names only what it tunes and the rest of the scenario's controller (its alpha law, say) must survive; a
+    table of another ``type`` replaces the controller, since the fields of one type mean nothing to another.
+
+    Examples
+    --------
+    >>> merge_controller({"type": "ptsmc", "gains": {"alpha": {"k1": 1.0}}}, {"gains": {"pitch": {"k1": 2.}}})
+    {'type': 'ptsmc', 'gains': {'alpha': {'k1': 1.0}, 'pitch': {'k1': 2.0}}}
+    >>> merge_controller({"type": "ptsmc", "omega_q_s": 0.1}, {"type": "lqr"})
+    {'type': 'lqr'}
+    """
+    kind = table.get("type", base.get("type", "ptsmc"))
+    if kind != base.get("type", "ptsmc"):
+        return dict(table)
+
+    def merge(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
+        out = dict(a)
+        for key, value in b.items():
+            nested = isinstance(value, dict) and isinstance(out.get(key), dict)
+            out[key] = merge(out[key], value) if nested else value
+        return out
+
+    return merge(base, table)
+
+
+def list_controllers() -> dict[str, str]:
+    """Shipped ``[controller]`` tables (``src/ahv/data/controllers/*.toml``) and their descriptions.
+
+    Examples
+    --------
+    >>> isinstance(list_controllers(), dict)
+    True
+    """
+    out = {}
+    for name, path in sorted(builtin_files(*_CONTROLLER_DIR).items()):
+        out[name] = str(_parse(path.read_text(encoding="utf-8"), name).get("description", ""))
+    return out
+
+
+def load_controller(name_or_path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The ``[controller]`` table of a shipped controller (by name) or of a TOML file (by path).
+
+    A file holds a ``[controller]`` table (what ``ahv tune`` writes as ``best.toml``, or a scenario file:
+    only its ``[controller]`` table is read) and may say what it is in a top-level ``description``. The
+    table is checked on its own (its type and fields); :meth:`Scenario.with_controller` applies it.
+
+    Parameters
+    ----------
+    name_or_path : str or path-like
+        A shipped name (:func:`list_controllers`, e.g. ``"ptsmc-robust"``) or a ``.toml`` path.
+
+    Returns
+    -------
+    dict
+        The table (a relative ``object`` path of a ``python`` controller resolved against the file).
+
+    Raises
+    ------
+    ConfigError
+        Unknown name, unreadable file, no ``[controller]`` table, or an invalid table (one line).
+    """
+    from pydantic import TypeAdapter
+
+    text, source, path = read_builtin_or_file("controller", name_or_path, builtin_files(*_CONTROLLER_DIR))
+    table = _parse(text, source).get("controller")
+    if not isinstance(table, dict):
+        raise ConfigError(f"controller {source}: no [controller] table")
+    table = {"type": "ptsmc", **table} if "type" not in table else table
+    try:
+        TypeAdapter(ControllerSpec).validate_python(table)
+    except ValidationError as exc:
+        raise ConfigError(format_validation_error(exc, f"controller {source}")) from None
+    if path is not None and table.get("type") == "python":  # as load_scenario: relative to the file
+        where, _, name = str(table.get("object", "")).rpartition(":")
+        if where.endswith(".py") and not os.path.isabs(where):
+            table = {**table, "object": f"{(path.parent / where).resolve()}:{name}"}
+    return table
 
 
 def _parse(text: str, source: str) -> dict[str, Any]:
