@@ -13,7 +13,7 @@ from typing import Annotated
 import typer
 
 from ahv import __version__
-from ahv.cli import analysis, calibrate, campaign, envelope, physics, report, sim, table
+from ahv.cli import analysis, calibrate, campaign, envelope, physics, report, sim, table, tune
 
 app = typer.Typer(
     name="ahv",
@@ -50,5 +50,6 @@ def main() -> None:
         sys.exit(130)
 
 
-for _group in (physics, table, analysis, envelope, calibrate, sim, campaign, report):  # `ahv --help` order
+# `ahv --help` order
+for _group in (physics, table, analysis, envelope, calibrate, sim, campaign, tune, report):
     _group.register(app)
