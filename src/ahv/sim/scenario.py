@@ -631,7 +631,7 @@ def list_controllers() -> dict[str, str]:
 
     Examples
     --------
-    >>> isinstance(list_controllers(), dict)
+    >>> "ptsmc-robust" in list_controllers()
     True
     """
     out = {}

@@ -16,7 +16,7 @@ Examples
 --------
 >>> from ahv.tune import load_spec
 >>> load_spec("ptsmc-robust").objective.label()
-'p95 V_settling_time_1ms_s'
+'pass rate of the campaign criteria'
 """
 
 from importlib import import_module

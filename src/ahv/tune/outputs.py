@@ -47,7 +47,7 @@ def _num(x: Any) -> Any:
     return x
 
 
-def best_toml(spec: Any, best: Any, when: str = "") -> str:
+def best_toml(spec: Any, best: Any, seed: int, when: str = "") -> str:
     """The text of ``best.toml``: a description, the study's facts (``[tune]``) and the complete
     ``[controller]`` table."""
     import tomli_w
@@ -66,7 +66,7 @@ def best_toml(spec: Any, best: Any, when: str = "") -> str:
             "objective_value": float(best.score.objective),
             "campaign": spec.campaign,
             "runs_per_trial": spec.runs_per_trial,
-            "seed": int(spec.seed) if spec.seed is not None else "campaign",
+            "seed": int(seed),
             "git_revision": str(git_revision()),
         }
         | ({"created_utc": when} if when else {}),
@@ -174,7 +174,10 @@ def write_tables(out: Path, spec: Any, plan: Any, records: list[Any], best: Any)
     if best is not None:
         from datetime import UTC, datetime
 
-        _text(out / "best.toml", best_toml(spec, best, datetime.now(UTC).isoformat(timespec="seconds")))
+        _text(
+            out / "best.toml",
+            best_toml(spec, best, plan.seed, datetime.now(UTC).isoformat(timespec="seconds")),
+        )
         files["best_toml"] = out / "best.toml"
     return files
 
@@ -208,12 +211,14 @@ def run_holdout(spec: Any, campaign: Any, best: Any, start_table: dict[str, Any]
 
 def holdout_comparison(spec: Any, dirs: dict[str, Path], criteria: Any) -> dict[str, Any]:
     """Each requirement, the campaign pass rate and the 5 / 50 / 95 % quantiles of each requirement's metric
-    on the hold-out campaigns in ``dirs`` (``{"best": OUT/holdout/best, "start": ...}``)."""
+    and of each metric of the campaign's criteria (over the runs where it is finite; ``n_nan`` counts the
+    others) on the hold-out campaigns in ``dirs`` (``{"best": OUT/holdout/best, "start": ...}``)."""
     from ahv.campaign.store import open_results
 
     out: dict[str, Any] = {"runs": spec.holdout.runs, "seed": spec.holdout.seed}
-    metrics_used = list(dict.fromkeys(r.metric for r in (spec.objective, *spec.constraint)
-                                      if r.metric not in ("status", "passed")))  # fmt: skip
+    # the requirements' metrics, then the base campaign's criteria (what `passed` is made of)
+    own = [r.metric for r in (spec.objective, *spec.constraint) if r.metric not in ("status", "passed")]
+    metrics_used = list(dict.fromkeys([*own, *criteria.metrics]))
     for which, d in dirs.items():
         with open_results(d) as ds:
             names = [str(m) for m in ds["metric"].values]
