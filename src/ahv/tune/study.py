@@ -11,8 +11,8 @@ history only -- not on how many samplers were drawn from before, which a killed 
 reproduce. Same seed -> same trials and same best, serial, on the pool and on Dask.
 
 Resume. The study lives in ``OUT/study.journal`` (optuna's :class:`~optuna.storages.JournalStorage` on a
-file: an append-only log, so a killed driver leaves at worst an incomplete last line, which optuna skips),
-and each told trial's runs in ``OUT/trials/trial_NNNNNN.npz`` (written atomically before the tell). A
+file: an append-only log of JSON lines, each batch of changes flushed and fsynced as it is written), and
+each told trial's runs in ``OUT/trials/trial_NNNNNN.npz`` (written atomically before the tell). A
 trial asked but not told when the driver died is still ``RUNNING`` in the journal with its parameters; on
 ``--resume`` it is re-run and told, and the batch is completed, so the resumed study asks and tells exactly
 the trials of an uninterrupted one.
@@ -34,6 +34,7 @@ import numpy as np
 
 from ahv.campaign.executors import Executor, ProcessPoolExecutor
 from ahv.campaign.plan import CampaignPlan
+from ahv.campaign.runner import _Silent  # the campaign's silent progress reporter, shared
 from ahv.errors import ConfigError
 from ahv.fileio import atomic_write, ensure_dir
 from ahv.tune.objective import Score, penalised, score
@@ -115,20 +116,6 @@ class TuneResult:
                 if self.best is not None else "no feasible trial")  # fmt: skip
         return (f"TuneResult({self.name!r}, {len(self.trials)} trials, {self.n_feasible} feasible, {best}, "
                 f"out={str(self.out)!r})")  # fmt: skip
-
-
-class _Silent:
-    def start(self, total: int, done: int, failed: int, executor: str) -> None:
-        pass
-
-    def advance(self, outcome: Any, passed: bool) -> None:
-        pass
-
-    def stage(self, text: str) -> None:
-        pass
-
-    def finish(self) -> None:
-        pass
 
 
 def metric_names() -> list[str]:
