@@ -121,6 +121,14 @@ def test_a_study_killed_mid_batch_and_resumed_ends_as_an_uninterrupted_one(seria
     resumed = tune(spec(holdout=2), out, executor=SerialExecutor(), resume=True)
     assert resumed.resumed_trials == 4
     assert trials_of(resumed) == trials_of(serial_study)
+    assert [r.batch for r in resumed.trials] == [
+        0,
+        0,
+        0,
+        1,
+        1,
+        1,
+    ]  # the cut batch was completed, not a new one
     assert resumed.best.number == serial_study.best.number
     assert resumed.holdout["best"]["objective"] == pytest.approx(serial_study.holdout["best"]["objective"])
     # a resume with another spec is refused
@@ -315,3 +323,29 @@ def test_the_same_trials_on_dask(serial_study, tmp_path):
     dask = tune(spec(), tmp_path / "dask", executor=DaskExecutor(n_local=1), holdout=False, plots=False)
     assert [t[:2] for t in trials_of(dask)] == [t[:2] for t in trials_of(serial_study)]
     assert dask.best.number == serial_study.best.number
+
+
+def test_cmaes_is_deterministic_and_resumes(tmp_path):
+    """CMA-ES keeps its state in the trials' system attributes: a resumed study restores it and asks the
+    same trials (optuna's CmaEsSampler; the sampler per ask is seeded as for TPE)."""
+    from ahv.tune import tune
+
+    text = SPEC.replace("startup_trials = 2", 'startup_trials = 1\nsampler = "cmaes"').replace(
+        "trials = 6", "trials = 9"
+    )
+    s = spec_from_toml(text.format(holdout=0), "c.toml")
+    full = tune(s, tmp_path / "a", executor=SerialExecutor(), holdout=False, plots=False)
+    tune(s, tmp_path / "b", executor=SerialExecutor(), stop_after=5)
+    resumed = tune(s, tmp_path / "b", executor=SerialExecutor(), resume=True, holdout=False, plots=False)
+    assert trials_of(resumed) == trials_of(full)
+    params = [tuple(r.params.values()) for r in full.trials]
+    assert len(set(params)) == len(params)  # a batch's trials are distinct samples, not one repeated
+
+
+def test_the_value_told_for_an_infeasible_trial_is_worse_than_the_reference():
+    from ahv.tune.objective import Score, penalised
+
+    feasible = Score(0.4, 0.4)
+    infeasible = Score(0.3, 0.3, [0.5, -1.0], [0.0, 0.0], False)
+    assert penalised(feasible, 2.0) == 0.4
+    assert penalised(infeasible, 2.0) == 2.0 + 1.0 + 0.5  # reference + 1 + the positive violations

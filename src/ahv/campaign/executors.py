@@ -338,6 +338,9 @@ class DaskExecutor(Executor):
         super().start(max_retries)
         if self._client is not None:
             return self
+        # a fresh key suffix per start: a restarted executor (ahv tune's study, then its hold-out campaigns)
+        # hands out run indices again, and a remote scheduler may not yet have forgotten the old keys
+        self._token = uuid.uuid4().hex[:8]
         try:
             import dask
             from distributed import Client, LocalCluster

@@ -308,19 +308,27 @@ def tune(
     best_loss = _best_loss(complete())
     try:
         started = False
-        while len(complete()) < spec.trials and not stopped:
+        while not stopped:
+            done_trials = complete()
+            all_trials = study.get_trials(deepcopy=False)
+            running = sorted((t for t in all_trials if t.state == TrialState.RUNNING), key=lambda t: t.number)
+            last = max([_batch(t, -1) for t in done_trials] + [-1])
+            if not running and len(done_trials) >= spec.trials:
+                break
+            # the batch of the trials asked but not told (a killed driver), else the next one; a batch has
+            # min(batch, trials - trials told before it) trials, as in an uninterrupted study
+            batch_no = _batch(running[0], last + 1) if running else last + 1
+            before = [t for t in done_trials if _batch(t, -1) < batch_no]
+            told_in_batch = len(done_trials) - len(before)
+            size = max(min(spec.batch, spec.trials - len(before)) - told_in_batch, len(running))
+            # the value of an infeasible trial is penalised from the earlier batches only (objective.py)
+            reference = max([t.value for t in before if t.value is not None and math.isfinite(t.value)],
+                            default=0.0)  # fmt: skip
             if not started:
                 executor.start(campaign.max_retries)
                 report.stage("starting workers")
                 executor.prepare(plan.base.force_source, plan.base.calibration)
                 started = True
-            done_trials = complete()
-            all_trials = study.get_trials(deepcopy=False)
-            running = sorted((t for t in all_trials if t.state == TrialState.RUNNING), key=lambda t: t.number)
-            size = max(min(spec.trials - len(done_trials), spec.batch), len(running))
-            batch_no = max([int(t.user_attrs.get("batch", -1)) for t in done_trials] + [-1]) + 1
-            reference = max([t.value for t in done_trials if t.value is not None and math.isfinite(t.value)],
-                            default=0.0)  # fmt: skip
             batch_trials = []
             for frozen in running:  # asked before the driver died: re-run with their stored parameters
                 study.sampler = _sampler(spec, _trial_seed(run_seed, frozen.number))
@@ -384,6 +392,11 @@ def tune(
                                   time.perf_counter() - t_wall)  # fmt: skip
     return TuneResult(spec.name, out_dir, records, best, start, hold, files, executor.describe(), resumed,
                       time.perf_counter() - t_wall, stopped)  # fmt: skip
+
+
+def _batch(trial: Any, default: int) -> int:
+    """The batch a trial was asked in (its ``batch`` user attribute; ``default`` when it has none yet)."""
+    return int(trial.user_attrs.get("batch", default))
 
 
 def _finite_list(values: list[float]) -> list[float]:
