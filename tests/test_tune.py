@@ -131,9 +131,11 @@ def test_a_study_killed_mid_batch_and_resumed_ends_as_an_uninterrupted_one(seria
     ]  # the cut batch was completed, not a new one
     assert resumed.best.number == serial_study.best.number
     assert resumed.holdout["best"]["objective"] == pytest.approx(serial_study.holdout["best"]["objective"])
-    # a resume with another spec is refused
+    # a resume with another spec is refused (another K; another name)
     with pytest.raises(ConfigError, match="another spec"):
         tune(spec(holdout=2).replace(runs_per_trial=3), out, executor=SerialExecutor(), resume=True)
+    with pytest.raises(ConfigError, match="holds the study 't', not 'u'"):
+        tune(spec(holdout=2).replace(name="u"), out, executor=SerialExecutor(), resume=True)
 
 
 LQR_SPEC = """

@@ -317,7 +317,7 @@ def _plots(out: Path, spec: Any, records: list[Any]) -> dict[str, str]:
         if p.scale == "log":
             ax.set_xscale("log")
         ok = feas & fin
-        rho = spearmanr(x[ok], obj[ok]).statistic if ok.sum() > 2 and np.ptp(x[ok]) > 0 else math.nan
+        rho = spearmanr(x[ok], obj[ok]).statistic if _varies(x, obj, ok) else math.nan
         ax.set_title(f"{p.path}\nSpearman rho (feasible) {rho:.2f}", fontsize=8)
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
@@ -327,6 +327,12 @@ def _plots(out: Path, spec: Any, records: list[Any]) -> dict[str, str]:
     _save(fig, out / "plots" / "parameters.png")
     files["parameters_png"] = "plots/parameters.png"
     return files
+
+
+def _varies(x: np.ndarray, y: np.ndarray, ok: np.ndarray) -> bool:
+    """Whether a rank correlation is defined: more than two trials, neither the parameter nor the objective
+    constant over them."""
+    return bool(ok.sum() > 2 and np.ptp(x[ok]) > 0 and np.ptp(y[ok]) > 0)
 
 
 def influence(spec: Any, records: list[Any]) -> dict[str, float | None]:
@@ -343,7 +349,7 @@ def influence(spec: Any, records: list[Any]) -> dict[str, float | None]:
     out: dict[str, float | None] = {}
     for p in spec.parameter:
         x = np.array([r.params.get(p.path, math.nan) for r in records])
-        if ok.sum() > 2 and np.ptp(x[ok]) > 0:
+        if _varies(x, obj, ok):
             out[p.path] = _num(float(spearmanr(x[ok], obj[ok]).statistic))
         else:
             out[p.path] = None

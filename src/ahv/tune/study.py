@@ -251,7 +251,10 @@ def tune(
     CampaignError
         The executor failed outside the simulation; the told trials are kept for ``resume``.
     """
-    import optuna
+    try:
+        import optuna
+    except ImportError as exc:  # pragma: no cover - the [tune] extra is missing
+        raise ImportError(f"ahv.tune needs optuna (pip install 'ahv[tune]'): {exc}") from None
 
     t_wall = time.perf_counter()
     if not isinstance(spec, TuneSpec):
@@ -276,6 +279,12 @@ def tune(
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(os.fspath(journal)))
+    names_there = [st.study_name for st in storage.get_all_studies()]
+    if names_there and spec.name not in names_there:
+        raise ConfigError(
+            f"--resume: {journal} holds the study {', '.join(map(repr, names_there))}, not {spec.name!r}; "
+            "resume with the same spec, or choose another --out"
+        )
     study = optuna.create_study(
         storage=storage, study_name=spec.name, direction="minimize", load_if_exists=True,
         sampler=_sampler(spec, _trial_seed(run_seed, 0)),
