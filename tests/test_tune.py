@@ -15,7 +15,9 @@ import sys
 import numpy as np
 import pytest
 
-from ahv.campaign import ProcessPoolExecutor, SerialExecutor
+pytest.importorskip("optuna")  # the [tune] extra (in [test]); ahv.tune.spec and .objective do not need it
+
+from ahv.campaign import ProcessPoolExecutor, SerialExecutor  # noqa: E402
 from ahv.errors import ConfigError
 from ahv.tune.objective import aggregate
 from ahv.tune.spec import Constraint, Objective, spec_from_toml
@@ -96,6 +98,8 @@ def test_same_seed_gives_the_same_trials_and_best_serial_and_on_the_pool(serial_
     assert hold["runs"] == 2 and set(hold) >= {"best", "start"}
     assert (out / "holdout" / "best" / "campaign.nc").is_file()
     assert (out / "plots" / "objective.png").is_file() and (out / "summary.html").is_file()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["trials"] == 6 and summary["trials_wall_time_s"] > 0
     import xarray as xr
 
     with xr.open_dataset(out / "study.nc", engine="h5netcdf") as ds:

@@ -359,7 +359,7 @@ def influence(spec: Any, records: list[Any]) -> dict[str, float | None]:
 # --- summary ------------------------------------------------------------------------------------------------
 def write_outputs(out: Path, spec: Any, plan: Any, records: list[Any], best: Any, start: Any,
                   hold: dict[str, Any], plots: bool, executor: str,
-                  wall: float) -> dict[str, Path]:  # fmt: skip
+                  wall: float, trials_wall: float = math.nan) -> dict[str, Path]:  # fmt: skip
     """Every output of a study (module docstring); returns ``name -> path``."""
     from ahv.provenance import git_revision
 
@@ -393,6 +393,7 @@ def write_outputs(out: Path, spec: Any, plan: Any, records: list[Any], best: Any
         "batch": spec.batch,
         "executor": executor,
         "wall_time_s": wall,
+        "trials_wall_time_s": _num(trials_wall),
         "run_wall_time_s": float(sum(float(np.sum(r.wall_time_s)) for r in records)),
         "git_revision": str(git_revision()),
         "files": {k: str(Path(v).relative_to(out)) for k, v in files.items()},
@@ -450,6 +451,7 @@ def _html(s: dict[str, Any], spec: Any, figs: dict[str, str]) -> str:
                  f"{_fmt(hold.get('holdout_over_study'))}."
                  f' Campaign pages: <a href="holdout/best/summary.html">best</a>, '
                  f'<a href="holdout/start/summary.html">start</a>.</p>')  # fmt: skip
+    sense = "maximised" if spec.objective.maximize else "minimised"
     imgs = "".join(f'<figure><img src="{e(v)}" alt="{e(k)}"></figure>' for k, v in figs.items())
     cons = "".join(f"<li>{e(c)}</li>" for c in s["constraints"]) or "<li>none</li>"
     return f"""<!DOCTYPE html>
@@ -465,8 +467,9 @@ img {{ max-width: 100%; }}
 <p>{e(s["description"])}</p>
 <p><b>{verdict}</b>; {s["feasible"]} of {s["trials"]} trials feasible; {s["runs_per_trial"]} runs per trial
 (seed {s["seed"]}), sampler {e(s["sampler"])}, batches of {s["batch"]}, {e(s["executor"])},
+the trials {_fmt(s["trials_wall_time_s"])} s (over every invocation), this invocation
 {s["wall_time_s"]:.1f} s.</p>
-<h2>Requirements</h2><p>objective: {e(s["objective"])} (minimised; a pass rate is maximised)</p>
+<h2>Requirements</h2><p>objective: {e(s["objective"])} ({sense})</p>
 <ul>{cons}</ul>
 <h2>Parameters</h2><table><tr><th>parameter</th><th>low</th><th>high</th><th>scale</th><th>start</th>
 <th>best</th><th>Spearman rho with the objective</th></tr>{prow}</table>

@@ -309,6 +309,7 @@ def tune(
                       key=lambda t: t.number)  # fmt: skip
 
     resumed = len(complete())
+    t_study = time.perf_counter()
     report = make_progress("ahv tune")
     K = spec.runs_per_trial
     report.start(max(spec.trials, resumed) * K, min(resumed, spec.trials) * K, 0, executor.describe())
@@ -387,6 +388,9 @@ def tune(
         raise
     report.finish()
     executor.close()
+    if told_here:  # the time the trials took, summed over the invocations that ran some (resume)
+        study.set_user_attr("trials_wall_time_s", float(study.user_attrs.get("trials_wall_time_s", 0.0))
+                            + time.perf_counter() - t_study)  # fmt: skip
 
     records = [_read_record(out_dir, t.number, spec, criteria, names) for t in complete()]
     best = _select_best(records)
@@ -398,7 +402,8 @@ def tune(
         hold = outputs.run_holdout(spec, campaign, best, start_table, out_dir, executor, resume, plots,
                                    make_progress, criteria)  # fmt: skip
     files = outputs.write_outputs(out_dir, spec, plan, records, best, start, hold, plots, executor.describe(),
-                                  time.perf_counter() - t_wall)  # fmt: skip
+                                  time.perf_counter() - t_wall,
+                                  float(study.user_attrs.get("trials_wall_time_s", math.nan)))  # fmt: skip
     return TuneResult(spec.name, out_dir, records, best, start, hold, files, executor.describe(), resumed,
                       time.perf_counter() - t_wall, stopped)  # fmt: skip
 
