@@ -355,3 +355,48 @@ def test_the_value_told_for_an_infeasible_trial_is_worse_than_the_reference():
     infeasible = Score(0.3, 0.3, [0.5, -1.0], [0.0, 0.0], False)
     assert penalised(feasible, 2.0) == 0.4
     assert penalised(infeasible, 2.0) == 2.0 + 1.0 + 0.5  # reference + 1 + the positive violations
+
+
+PLUS_SPEC = """
+name = "plus"
+campaign = "fig4-mc-plus"
+runs_per_trial = 1
+trials = 6
+batch = 6
+startup_trials = 6
+seed = 4
+enqueue_start = false
+[overrides]
+duration_s = 2.0
+[[parameter]]
+path = "alpha_max_deg"
+low = -3.0
+high = 8.0
+[objective]
+metric = "alpha_iae_deg_s"
+aggregate = "mean"
+[holdout]
+runs = 0
+"""
+
+
+def test_parameters_that_make_no_valid_controller_are_an_infeasible_trial_with_the_reason(tmp_path):
+    """ptsmc_plus requires alpha_max_deg > alpha_min_deg (default -1): a sampled alpha_max_deg <= -1 makes no
+    controller, an infeasible trial without runs; one below the trim alpha (1.79 deg) makes a controller that
+    cannot fly the scenario, a run of status error; both carry the message, and the study goes on."""
+    from ahv.tune import tune
+
+    result = tune(spec_from_toml(PLUS_SPEC, "plus.toml"), tmp_path, executor=SerialExecutor(), plots=False)
+    assert len(result.trials) == 6
+    by = {"schema": [], "scenario": [], "ok": []}
+    for r in result.trials:
+        x = r.params["alpha_max_deg"]
+        by["schema" if x <= -1.0 else "scenario" if x < 1.79 else "ok"].append(r)
+    assert by["schema"] and by["ok"]
+    for r in by["schema"]:
+        assert not r.score.feasible and r.status == []
+        assert "invalid controller: controller: ptsmc_plus: alpha_max_deg" in r.score.reasons[0]
+    for r in by["scenario"]:
+        assert not r.score.feasible and r.status == ["error"]
+        assert "must contain the trim angle of attack" in r.score.reasons[0]
+    assert all(r.score.feasible for r in by["ok"])

@@ -366,7 +366,7 @@ def tune(
             )
             for trial, rec in zip(batch_trials, records, strict=True):
                 rec.score = _score(spec, rec, criteria, names)
-                rec.told = penalised(rec.score, reference) if rec.table is not None else reference + 1.0 + 1e9
+                rec.told = penalised(rec.score, reference)
                 _write_record(out_dir, rec)
                 trial.set_user_attr(
                     "objective", rec.score.objective if math.isfinite(rec.score.objective) else None
@@ -382,12 +382,11 @@ def tune(
                     stopped = True
                     break
     except KeyboardInterrupt:
-        report.finish()
-        executor.close()
         _write_outputs_safely(out_dir, spec, study, complete, criteria, names, plan, plots)
         raise
-    report.finish()
-    executor.close()
+    finally:  # also after an executor failure (CampaignError): the told trials are in the journal
+        report.finish()
+        executor.close()
     if told_here:  # the time the trials took, summed over the invocations that ran some (resume)
         study.set_user_attr("trials_wall_time_s", float(study.user_attrs.get("trials_wall_time_s", 0.0))
                             + time.perf_counter() - t_study)  # fmt: skip
