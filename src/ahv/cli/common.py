@@ -21,7 +21,9 @@ from ahv.errors import AhvError, ConfigError, InputError
 
 __all__ = [
     "CalibrationOption",
+    "ControllerOption",
     "JsonOption",
+    "SchedulerOption",
     "TlsCaFileOption",
     "TlsCertOption",
     "TlsKeyOption",
@@ -30,6 +32,7 @@ __all__ = [
     "calibration_option_value",
     "calibration_reference",
     "command",
+    "controller_table",
     "emit",
     "fail",
     "force_model",
@@ -51,7 +54,16 @@ CalibrationOption = Annotated[
     ),
 ]
 
-# a tls:// Dask scheduler: the client's side of mutual TLS (docs/campaigns.md, "A secured cluster")
+# where a campaign's or a study's runs execute: an existing Dask cluster, and for a tls:// one the client's
+# side of mutual TLS (docs/campaigns.md, "A secured cluster")
+SchedulerOption = Annotated[
+    str | None,
+    typer.Option(
+        "--scheduler",
+        help="Run on an existing Dask cluster: tcp://HOST:PORT (unencrypted, open to any client) or "
+        "tls://HOST:PORT (with --tls-* or Dask's TLS configuration).",
+    ),
+]
 TlsCaFileOption = Annotated[
     Path | None, typer.Option("--tls-ca-file", help="The cluster's CA certificate (PEM), for tls://.")
 ]
@@ -61,6 +73,28 @@ TlsCertOption = Annotated[
 TlsKeyOption = Annotated[
     Path | None, typer.Option("--tls-key", help="This client's private key (PEM; omit if in --tls-cert).")
 ]
+
+ControllerOption = Annotated[
+    str | None,
+    typer.Option(
+        "--controller",
+        help="A [controller] table applied over the scenario's: a shipped name (e.g. ptsmc-robust) or a TOML "
+        "file with a [controller] table (e.g. the best.toml of ahv tune).",
+    ),
+]
+
+
+def controller_table(value: str | None) -> dict[str, Any] | None:
+    """The ``[controller]`` table of a ``--controller`` option (None: no option); a bad name or file is bad
+    input."""
+    if value is None:
+        return None
+    from ahv.sim.scenario import load_controller
+
+    try:
+        return load_controller(value)
+    except ConfigError as exc:
+        raise InputError(str(exc)) from None
 
 
 def calibration_option_value(value: str | None):
