@@ -6,6 +6,7 @@ the process pools and Dask clusters started here dominate the run time, not the 
 """
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -287,13 +288,14 @@ def dask_processes(tmp_path):
     yield from _dask_processes(tmp_path, [])
 
 
-@pytest.fixture
-def tls_cluster(tmp_path):
+@pytest.fixture(scope="module")
+def tls_cluster(tmp_path_factory):
     """The same over mutual TLS: one temporary self-signed CA/certificate/key (``Security.temporary()``,
     written to PEM files as an operator's would be) for the scheduler, the workers and the admitted client."""
     pytest.importorskip("cryptography")  # Security.temporary() needs it
     from distributed.security import Security
 
+    tmp_path = tmp_path_factory.mktemp("tls")
     sec = Security.temporary()
     files = {"ca": tmp_path / "ca.pem", "cert": tmp_path / "cert.pem", "key": tmp_path / "key.pem"}
     files["ca"].write_text(sec.tls_ca_file)
@@ -396,3 +398,43 @@ def test_tls_options_are_checked_before_connecting(tmp_path):
         assert message in r.stderr and r.stderr.strip().count("\n") == 0, (args, r.stderr)
     with pytest.raises(ConfigError, match="TLS certificates need a tls://HOST:PORT scheduler"):
         DaskExecutor(address="tcp://127.0.0.1:1", security=object())
+
+
+def test_tune_on_the_tls_cluster_equals_serial_and_is_refused_without_certificates(tls_cluster, tmp_path):
+    """``ahv tune`` takes the same --tls-* options: its trials over TLS are the serial study's; without the
+    certificates it stops with one line before any trial."""
+    pytest.importorskip("optuna")
+    from test_tune import SPEC
+
+    address, files = tls_cluster
+    spec = tmp_path / "t.toml"
+    spec.write_text(SPEC.format(holdout=0))
+    base = [sys.executable, "-m", "ahv", "tune", str(spec), "--no-holdout", "--no-plots", "--json"]
+    tls = ["--tls-ca-file", files["ca"], "--tls-cert", files["cert"], "--tls-key", files["key"]]
+    runs = {}
+    for name, where in (("tls", ["--scheduler", address, *tls]), ("serial", ["--serial"])):
+        r = subprocess.run([*base, "--out", str(tmp_path / name), *where], capture_output=True, text=True,
+                           timeout=600)  # fmt: skip
+        assert r.returncode in (0, 3), r.stderr
+        runs[name] = (json.loads(r.stdout), (tmp_path / name / "trials.csv").read_text())
+    assert runs["tls"][0]["best_params"] == runs["serial"][0]["best_params"]
+    # every trial: the same parameters; its metrics within ulps (the workers compile the kernels in another
+    # order than the driver: the last bits of a run may differ, docs/architecture.md "Determinism")
+    tls_rows, serial_rows = ([line.split(",") for line in text.splitlines() if not line.startswith("#")]
+                             for text in (runs["tls"][1], runs["serial"][1]))  # fmt: skip
+    header = tls_rows[0]
+    assert header == serial_rows[0] and len(tls_rows) == len(serial_rows) > 1
+    for a, b in zip(tls_rows[1:], serial_rows[1:], strict=True):
+        for name, x, y in zip(header, a, b, strict=True):
+            try:
+                number = not name.startswith("gains.") and math.isfinite(float(x))
+            except ValueError:
+                number = False
+            if number:
+                assert float(x) == pytest.approx(float(y), rel=1e-9, abs=1e-12), (name, x, y)
+            else:  # the parameters, statuses and reasons
+                assert x == y, (name, x, y)
+    refused = [*base, "--out", str(tmp_path / "refused"), "--scheduler", address]
+    r = subprocess.run(refused, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 1 and r.stderr.strip().count("\n") == 0, r.stderr
+    assert f"scheduler {address} needs the client's TLS certificates" in r.stderr
