@@ -76,7 +76,7 @@ from pathlib import Path
 from typing import Any
 
 from ahv.errors import ConfigError
-from ahv.tomlfiles import builtin_files, read_builtin_or_file
+from ahv.tomlfiles import builtin_files, parse_toml, read_builtin_or_file
 
 __all__ = [
     "DEFAULT_CALIBRATION",
@@ -295,10 +295,7 @@ def load_calibration(name_or_path: str | os.PathLike[str] | None) -> Calibration
     if name_or_path is None or (isinstance(name_or_path, str) and name_or_path in NONE_NAMES):
         return DEFAULT_CALIBRATION
     text, source, _ = read_builtin_or_file("calibration", name_or_path, _builtins())
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"calibration {source}: invalid TOML: {' '.join(str(exc).split())}") from None
+    data = parse_toml(text, "calibration", source)
     if "calibration" not in data:
         raise ConfigError(f"calibration {source}: the file has no [calibration] table")
     return Calibration.from_dict(data["calibration"], f"calibration {source}")

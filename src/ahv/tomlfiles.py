@@ -14,6 +14,25 @@ from pydantic import BaseModel, ConfigDict
 from ahv.errors import ConfigError
 
 
+def parse_toml(text: str, kind: str, source: str) -> dict[str, Any]:
+    """``tomllib.loads(text)``; a syntax error is one line: ``"<kind> <source>: invalid TOML: ..."``."""
+    import tomllib
+
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{kind} {source}: invalid TOML: {' '.join(str(exc).split())}") from None
+
+
+def checked(document: Any, kind: str, source: str) -> Any:
+    """``document.check()`` (the cross-field checks after validation), its error prefixed with the file."""
+    try:
+        document.check()
+    except ConfigError as exc:
+        raise ConfigError(f"{kind} {source}: {exc}") from None
+    return document
+
+
 class StrictModel(BaseModel):
     """Base of every validated TOML table: unknown keys rejected, immutable, no NaN or infinity."""
 

@@ -55,7 +55,6 @@ from __future__ import annotations
 import math
 import os
 import re
-import tomllib
 from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal
 
@@ -72,7 +71,7 @@ from pydantic import (
 )
 
 from ahv.errors import ConfigError
-from ahv.tomlfiles import builtin_files, format_validation_error, read_builtin_or_file
+from ahv.tomlfiles import builtin_files, checked, format_validation_error, parse_toml, read_builtin_or_file
 
 __all__ = [
     "DEFAULT_CHANNELS",
@@ -783,16 +782,9 @@ def campaign_from_toml(
     text: str, source: str = "<string>", base_dir: str | os.PathLike[str] | None = None
 ) -> Campaign:
     """Parse, validate and check a campaign TOML document (see :func:`load_campaign`)."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"campaign {source}: invalid TOML: {' '.join(str(exc).split())}") from None
+    data = parse_toml(text, "campaign", source)
     campaign = _validate(data, source).with_base_dir(base_dir)
-    try:
-        campaign.check()
-    except ConfigError as exc:
-        raise ConfigError(f"campaign {source}: {exc}") from None
-    return campaign
+    return checked(campaign, "campaign", source)
 
 
 def load_campaign(name_or_path: str | os.PathLike[str]) -> Campaign:
@@ -818,14 +810,7 @@ def load_campaign(name_or_path: str | os.PathLike[str]) -> Campaign:
     text, source, path = read_builtin_or_file("campaign", name_or_path, _builtin_files())
     if path is None:
         return campaign_from_toml(text, source)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"campaign {path.name}: invalid TOML: {' '.join(str(exc).split())}") from None
+    data = parse_toml(text, "campaign", path.name)
     data.setdefault("name", path.stem)
     campaign = _validate(data, path.name).with_base_dir(path.parent)
-    try:
-        campaign.check()
-    except ConfigError as exc:
-        raise ConfigError(f"campaign {path.name}: {exc}") from None
-    return campaign
+    return checked(campaign, "campaign", path.name)

@@ -17,11 +17,14 @@ import typer
 from ahv.cli.common import (
     CalibrationOption,
     ControllerOption,
+    DaskLocalOption,
     JsonOption,
     SchedulerOption,
+    SerialOption,
     TlsCaFileOption,
     TlsCertOption,
     TlsKeyOption,
+    WorkersOption,
     calibration_reference,
     command,
     controller_table,
@@ -102,17 +105,13 @@ def campaign(
         str | None, typer.Argument(help="Campaign TOML file, or a built-in name (fig4-corners).")
     ] = None,
     runs: Annotated[int | None, typer.Option(help="Number of runs (default: the file's).")] = None,
-    workers: Annotated[
-        int | None, typer.Option(help="Local process pool of N workers (default: one per core).")
-    ] = None,
+    workers: WorkersOption = None,
     scheduler: SchedulerOption = None,
     tls_ca_file: TlsCaFileOption = None,
     tls_cert: TlsCertOption = None,
     tls_key: TlsKeyOption = None,
-    dask_local: Annotated[
-        int | None, typer.Option(help="Run on a Dask LocalCluster of N worker processes on 127.0.0.1.")
-    ] = None,
-    serial: Annotated[bool, typer.Option(help="Run in this process, one run after the other.")] = False,
+    dask_local: DaskLocalOption = None,
+    serial: SerialOption = False,
     out: Annotated[Path | None, typer.Option(help="Output directory (default: ./CAMPAIGN_NAME).")] = None,
     resume: Annotated[
         bool, typer.Option(help="Continue an interrupted campaign in --out, skipping finished runs.")

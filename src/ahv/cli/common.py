@@ -22,13 +22,16 @@ from ahv.errors import AhvError, ConfigError, InputError
 __all__ = [
     "CalibrationOption",
     "ControllerOption",
+    "DaskLocalOption",
     "JsonOption",
     "SchedulerOption",
+    "SerialOption",
     "TlsCaFileOption",
     "TlsCertOption",
     "TlsKeyOption",
     "VehicleOption",
     "ViscousOption",
+    "WorkersOption",
     "calibration_option_value",
     "calibration_reference",
     "command",
@@ -56,6 +59,14 @@ CalibrationOption = Annotated[
 
 # where a campaign's or a study's runs execute: an existing Dask cluster, and for a tls:// one the client's
 # side of mutual TLS (docs/campaigns.md, "A secured cluster")
+WorkersOption = Annotated[
+    int | None, typer.Option("--workers", help="Local process pool of N workers (default: one per core).")
+]
+DaskLocalOption = Annotated[
+    int | None,
+    typer.Option("--dask-local", help="Run on a Dask LocalCluster of N worker processes on 127.0.0.1."),
+]
+SerialOption = Annotated[bool, typer.Option("--serial", help="Run in this process, one run after the other.")]
 SchedulerOption = Annotated[
     str | None,
     typer.Option(

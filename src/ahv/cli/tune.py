@@ -15,11 +15,14 @@ from typing import Annotated
 import typer
 
 from ahv.cli.common import (
+    DaskLocalOption,
     JsonOption,
     SchedulerOption,
+    SerialOption,
     TlsCaFileOption,
     TlsCertOption,
     TlsKeyOption,
+    WorkersOption,
     command,
     emit,
 )
@@ -48,17 +51,13 @@ def tune(
     batch: Annotated[
         int | None, typer.Option(help="Trials asked and evaluated together (default: the spec's).")
     ] = None,
-    workers: Annotated[
-        int | None, typer.Option(help="Local process pool of N workers (default: one per core).")
-    ] = None,
+    workers: WorkersOption = None,
     scheduler: SchedulerOption = None,
     tls_ca_file: TlsCaFileOption = None,
     tls_cert: TlsCertOption = None,
     tls_key: TlsKeyOption = None,
-    dask_local: Annotated[
-        int | None, typer.Option(help="Run on a Dask LocalCluster of N worker processes on 127.0.0.1.")
-    ] = None,
-    serial: Annotated[bool, typer.Option(help="Run in this process, one run after the other.")] = False,
+    dask_local: DaskLocalOption = None,
+    serial: SerialOption = False,
     out: Annotated[Path | None, typer.Option(help="Output directory (default: ./SPEC_NAME).")] = None,
     resume: Annotated[bool, typer.Option(help="Continue the study in --out (same spec).")] = False,
     seed: Annotated[

@@ -67,7 +67,7 @@ from ahv.dynamics import PlantFactors
 from ahv.dynamics.actuators import ActuatorParams
 from ahv.errors import ConfigError
 from ahv.sim.commands import evaluate, profile_rows
-from ahv.tomlfiles import builtin_files, read_builtin_or_file
+from ahv.tomlfiles import builtin_files, parse_toml, read_builtin_or_file
 from ahv.tomlfiles import format_validation_error as _format_validation_error
 from ahv.units import DEG
 
@@ -681,7 +681,4 @@ def load_controller(name_or_path: str | os.PathLike[str]) -> dict[str, Any]:
 
 
 def _parse(text: str, source: str) -> dict[str, Any]:
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"scenario {source}: invalid TOML: {' '.join(str(exc).split())}") from None
+    return parse_toml(text, "scenario", source)

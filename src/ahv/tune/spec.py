@@ -81,7 +81,14 @@ from pydantic import (
 
 from ahv.campaign.config import Bound, Campaign, field_info, parse_path
 from ahv.errors import ConfigError
-from ahv.tomlfiles import StrictModel, builtin_files, format_validation_error, read_builtin_or_file
+from ahv.tomlfiles import (
+    StrictModel,
+    builtin_files,
+    checked,
+    format_validation_error,
+    parse_toml,
+    read_builtin_or_file,
+)
 
 __all__ = [
     "AGGREGATES",
@@ -581,31 +588,17 @@ def load_spec(name_or_path: str | os.PathLike[str]) -> TuneSpec:
         field and the problem.
     """
     text, source, path = read_builtin_or_file("tune spec", name_or_path, _builtin_files())
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"tune {source}: invalid TOML: {' '.join(str(exc).split())}") from None
+    data = parse_toml(text, "tune", source)
     if path is not None:
         data.setdefault("name", path.stem)
     spec = _validate(data, source).with_base_dir(path.parent if path is not None else None)
-    try:
-        spec.check()
-    except ConfigError as exc:
-        raise ConfigError(f"tune {source}: {exc}") from None
-    return spec
+    return checked(spec, "tune", source)
 
 
 def spec_from_toml(
     text: str, source: str = "<string>", base_dir: str | os.PathLike[str] | None = None
 ) -> TuneSpec:
     """Parse, validate and check a tuning spec TOML document (see :func:`load_spec`)."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"tune {source}: invalid TOML: {' '.join(str(exc).split())}") from None
+    data = parse_toml(text, "tune", source)
     spec = _validate(data, source).with_base_dir(base_dir)
-    try:
-        spec.check()
-    except ConfigError as exc:
-        raise ConfigError(f"tune {source}: {exc}") from None
-    return spec
+    return checked(spec, "tune", source)
