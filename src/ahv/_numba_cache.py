@@ -15,7 +15,6 @@ still wins when set. Directories of other keys untouched for :data:`PRUNE_AFTER_
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import os
 import shutil
@@ -31,9 +30,8 @@ PRUNE_AFTER_DAYS = 30
 versions or branches stays compiled; each directory holds a few tens of MB)."""
 
 
-@functools.cache
 def source_hash() -> str:
-    """SHA-256 (first 16 hex digits) of the package's Python sources, paths included (~10 ms, once)."""
+    """SHA-256 (first 16 hex digits) of the package's Python sources, paths included (~10 ms)."""
     root = Path(__file__).resolve().parent
     digest = hashlib.sha256()
     for path in sorted(root.rglob("*.py")):

@@ -18,6 +18,7 @@ Choice: ``AHV_TRIM_CACHE=0`` turns it off (a clean-room measurement, a read-only
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -31,6 +32,12 @@ from ahv.analysis.operating_point import OperatingPoint
 __all__ = ["enabled", "load", "path_for", "store"]
 
 _PRUNED: set[Path] = set()
+
+
+@functools.cache
+def _code_key() -> str:
+    """:func:`ahv._numba_cache.code_key`, hashed once per process (the sources do not change under it)."""
+    return code_key()
 
 
 def enabled() -> bool:
@@ -48,7 +55,7 @@ def path_for(key: dict) -> Path:
     """The file of ``key`` (a JSON-serialisable dict)."""
     text = json.dumps(_full_key(key), sort_keys=True)
     name = hashlib.sha256(text.encode("utf-8")).hexdigest()[:32]
-    return cache_base() / "trims" / code_key() / f"{name}.json"
+    return cache_base() / "trims" / _code_key() / f"{name}.json"
 
 
 def load(key: dict) -> OperatingPoint | None:
