@@ -23,8 +23,7 @@ Examples
 8
 """
 
-from importlib import import_module
-from typing import Any
+from ahv._lazy import lazy_exports
 
 _EXPORTS = {
     "Campaign": "config",
@@ -46,14 +45,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'ahv.campaign' has no attribute {name!r}")
-    value = getattr(import_module(f"ahv.campaign.{module}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_EXPORTS))
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())
