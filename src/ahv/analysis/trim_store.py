@@ -51,9 +51,17 @@ def _full_key(key: dict) -> dict:
     return {"key": key, "numpy": np.__version__, "scipy": scipy.__version__}
 
 
+def _key_text(key: dict) -> str:
+    """The canonical JSON of ``key`` with the library versions: what a file is named by and must hold."""
+    return json.dumps(_full_key(key), sort_keys=True)
+
+
 def path_for(key: dict) -> Path:
     """The file of ``key`` (a JSON-serialisable dict)."""
-    text = json.dumps(_full_key(key), sort_keys=True)
+    return _path(_key_text(key))
+
+
+def _path(text: str) -> Path:
     name = hashlib.sha256(text.encode("utf-8")).hexdigest()[:32]
     return cache_base() / "trims" / _code_key() / f"{name}.json"
 
@@ -62,10 +70,10 @@ def load(key: dict) -> OperatingPoint | None:
     """The stored trim of ``key``, or None (none stored, unreadable, another key, or the memo off)."""
     if not enabled():
         return None
-    path = path_for(key)
+    text = _key_text(key)
     try:
-        payload = json.loads(path.read_text(encoding="utf-8"))
-        if payload["key"] != json.loads(json.dumps(_full_key(key), sort_keys=True)):
+        payload = json.loads(_path(text).read_text(encoding="utf-8"))
+        if json.dumps(payload["key"], sort_keys=True) != text:
             return None
         op = payload["op"]
         return OperatingPoint(
@@ -82,17 +90,18 @@ def store(key: dict, op: OperatingPoint) -> None:
         return
     from ahv.fileio import atomic_write
 
+    text = _key_text(key)
     payload = {
-        "key": _full_key(key),
+        "key": json.loads(text),
         "op": {
             "model": op.model, "mach": op.mach, "altitude_m": op.altitude_m, "x": op.x.tolist(),
             "u": op.u.tolist(), "residual": op.residual, "converged": op.converged, "info": op.info,
         },
     }  # fmt: skip
-    path = path_for(key)
+    path = _path(text)
     try:
-        text = json.dumps(payload, sort_keys=True, default=_plain)
-        atomic_write(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
+        content = json.dumps(payload, sort_keys=True, default=_plain)
+        atomic_write(path, lambda tmp: Path(tmp).write_text(content, encoding="utf-8"))
     except (OSError, TypeError, ValueError):
         return
     if path.parent not in _PRUNED:  # other source trees' trims, untouched for a month
