@@ -41,7 +41,7 @@ from ahv.errors import ConfigError
 from ahv.fileio import atomic_write, save_figure
 from ahv.units import DEG
 
-__all__ = ["summarize"]
+__all__ = ["bare_figure", "set_margins", "summarize"]
 
 _DEFAULT_SCATTER = (
     "V_settling_time_1ms_s",
@@ -365,7 +365,7 @@ def _ranked_params(d: dict, metrics: list[str]) -> list[str]:
 
 
 # --- plots --------------------------------------------------------------------------------------------------
-def _figure(w: float, h: float):
+def bare_figure(w: float, h: float):
     """A bare Agg figure (no pyplot state); fixed margins: constrained layout costs seconds on big grids."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -375,14 +375,10 @@ def _figure(w: float, h: float):
     return fig
 
 
-def _margins(fig, w: float, h: float, left: float = 0.8, bottom: float = 0.6, top: float = 0.6) -> None:
+def set_margins(fig, w: float, h: float, left: float = 0.8, bottom: float = 0.6, top: float = 0.6) -> None:
     """Margins in inches, converted to figure fractions (subplots_adjust)."""
     fig.subplots_adjust(left=left / w, right=1 - 0.2 / w, bottom=bottom / h, top=1 - top / h, hspace=0.55,
                         wspace=0.35)  # fmt: skip
-
-
-def _save(fig, path: Path) -> None:
-    save_figure(fig, path, dpi=100)
 
 
 def _plots(out: Path, d: dict, env: dict, bounds: dict, stats: dict) -> dict[str, str]:
@@ -393,8 +389,8 @@ def _plots(out: Path, d: dict, env: dict, bounds: dict, stats: dict) -> dict[str
     if cal != "none":  # a figure may travel without the page: name the calibrated plant on it too
         title += f", calibration {cal}"
     if env:
-        fig = _figure(8.0, 3.0 * len(env))
-        _margins(fig, 8.0, 3.0 * len(env))
+        fig = bare_figure(8.0, 3.0 * len(env))
+        set_margins(fig, 8.0, 3.0 * len(env))
         axes = fig.subplots(len(env), 1, squeeze=False)[:, 0]
         for ax, (c, e) in zip(axes, env.items(), strict=True):
             scale, label = (1.0 / DEG, "alpha [deg]") if c == "alpha" else (1.0, "V [m/s]")
@@ -418,7 +414,7 @@ def _plots(out: Path, d: dict, env: dict, bounds: dict, stats: dict) -> dict[str
             ax.legend(fontsize=7, loc="best")
         axes[-1].set_xlabel("t [s]")
         fig.suptitle(title + " -- trajectory envelopes")
-        _save(fig, out / "plots" / "envelopes.png")
+        save_figure(fig, out / "plots" / "envelopes.png")
         files["envelopes_png"] = "plots/envelopes.png"
 
     names, M = d["metric_names"], d["metrics"]
@@ -426,8 +422,8 @@ def _plots(out: Path, d: dict, env: dict, bounds: dict, stats: dict) -> dict[str
     if shown:
         ncols = 4
         nrows = math.ceil(len(shown) / ncols)
-        fig = _figure(12.0, 2.3 * nrows)
-        _margins(fig, 12.0, 2.3 * nrows, left=0.5, bottom=0.4)
+        fig = bare_figure(12.0, 2.3 * nrows)
+        set_margins(fig, 12.0, 2.3 * nrows, left=0.5, bottom=0.4)
         axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
         for ax, j in zip(axes, shown, strict=False):
             name = names[j]
@@ -448,15 +444,15 @@ def _plots(out: Path, d: dict, env: dict, bounds: dict, stats: dict) -> dict[str
         for ax in axes[len(shown) :]:
             ax.set_visible(False)
         fig.suptitle(title + " -- metric histograms (red: criterion limits)")
-        _save(fig, out / "plots" / "histograms.png")
+        save_figure(fig, out / "plots" / "histograms.png")
         files["histograms_png"] = "plots/histograms.png"
 
     metrics = [m for m in (list(bounds) or list(_DEFAULT_SCATTER)) if m in names]
     params = _ranked_params(d, metrics)[:_MAX_SCATTER_PARAMS]
     if params and metrics:
         w, h = 2.6 * len(params) + 1.0, 2.3 * len(metrics) + 0.6
-        fig = _figure(w, h)
-        _margins(fig, w, h, left=1.0, bottom=0.7)
+        fig = bare_figure(w, h)
+        set_margins(fig, w, h, left=1.0, bottom=0.7)
         axes = fig.subplots(len(metrics), len(params), squeeze=False)
         passed = d["passed"]
         for r, m in enumerate(metrics):
@@ -491,7 +487,7 @@ def _plots(out: Path, d: dict, env: dict, bounds: dict, stats: dict) -> dict[str
                 ax.grid(alpha=0.3)
         axes[0, 0].legend(fontsize=7)
         fig.suptitle(title + " -- metrics vs dispersed fields (dotted: criterion limits)")
-        _save(fig, out / "plots" / "scatter.png")
+        save_figure(fig, out / "plots" / "scatter.png")
         files["scatter_png"] = "plots/scatter.png"
     return files
 

@@ -264,7 +264,8 @@ def holdout_comparison(spec: Any, dirs: dict[str, Path], criteria: Any) -> dict[
 def _plots(out: Path, spec: Any, records: list[Any]) -> dict[str, str]:
     from scipy.stats import spearmanr
 
-    from ahv.campaign.summary import _figure, _margins, _save
+    from ahv.campaign.summary import bare_figure, set_margins
+    from ahv.fileio import save_figure
 
     files = {}
     if not records:
@@ -277,8 +278,8 @@ def _plots(out: Path, spec: Any, records: list[Any]) -> dict[str, str]:
     label = spec.objective.label()
 
     w, h = 8.0, 4.0
-    fig = _figure(w, h)
-    _margins(fig, w, h, left=0.9, bottom=0.6)
+    fig = bare_figure(w, h)
+    set_margins(fig, w, h, left=0.9, bottom=0.6)
     ax = fig.subplots()
     ax.scatter(num[feas & fin], obj[feas & fin], s=18, color="C2", label="feasible")
     ax.scatter(num[~feas & fin], obj[~feas & fin], s=18, color="C3", marker="x", label="infeasible")
@@ -298,15 +299,15 @@ def _plots(out: Path, spec: Any, records: list[Any]) -> dict[str, str]:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     fig.suptitle(f"ahv tune {spec.name}: {int(feas.sum())} of {len(records)} trials feasible")
-    _save(fig, out / "plots" / "objective.png")
+    save_figure(fig, out / "plots" / "objective.png")
     files["objective_png"] = "plots/objective.png"
 
     params = spec.parameter
     ncols = min(3, len(params))
     nrows = math.ceil(len(params) / ncols)
     w, h = 3.4 * ncols + 0.6, 2.8 * nrows + 0.8
-    fig = _figure(w, h)
-    _margins(fig, w, h, left=0.8, bottom=0.6, top=0.7)
+    fig = bare_figure(w, h)
+    set_margins(fig, w, h, left=0.8, bottom=0.6, top=0.7)
     axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
     for ax, p in zip(axes, params, strict=False):
         x = np.array([r.params.get(p.path, math.nan) for r in records])
@@ -324,7 +325,7 @@ def _plots(out: Path, spec: Any, records: list[Any]) -> dict[str, str]:
     for ax in axes[len(params) :]:
         ax.set_visible(False)
     fig.suptitle(f"{label} against each parameter (green feasible, red infeasible)", fontsize=9)
-    _save(fig, out / "plots" / "parameters.png")
+    save_figure(fig, out / "plots" / "parameters.png")
     files["parameters_png"] = "plots/parameters.png"
     return files
 
