@@ -7,7 +7,8 @@ Measured in one run (10-ms agent steps of 1-ms RK4 physics, the default task on 
   ``single_stabilised_steps_per_s``: :func:`stabilising` actions (no episode ends: the short-period mode is
   unstable open loop, so a constant action off the trim leaves the envelope within seconds);
 * ``batch_env_steps_per_s`` with 1 and ``threads`` (default: the cores) threads, 64 environments flown by
-  :func:`stabilising`, and ``batch_scaling`` their ratio (target >= 1.8 on 2 cores);
+  :func:`stabilising` (the fastest of 12 alternating blocks of 100 steps each), and ``batch_scaling`` their
+  ratio (target >= 1.8 on 2 cores);
   ``batch_random_env_steps_per_s`` with random actions (the autoresets run in Python);
 * ``batch_over_own_kernel``: a batched ``step`` (one thread) over its compiled work alone (``step_rows``
   on the same arrays and actions): what the environment's Python adds -- target <= 1.15;
@@ -78,6 +79,24 @@ def _batch(threads: int, random: bool, steps: int = 300) -> float:
     return rate
 
 
+def _scaling(threads: int, blocks: int = 12, steps: int = 100) -> tuple[float, float]:
+    """Stabilised env steps per second of the batched env on one thread and on ``threads``, timed in
+    alternating blocks of ``steps`` batch steps, the fastest block of each: on a shared machine a
+    neighbour's burst lands in one block, not in one configuration's whole measurement."""
+    envs = [FlexibleAHVVectorEnv(num_envs=N_ENVS, threads=n) for n in (1, threads)]
+    obs = [venv.reset(seed=0)[0] for venv in envs]
+    best = [np.inf, np.inf]
+    for _ in range(blocks):
+        for j, venv in enumerate(envs):
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                obs[j] = venv.step(stabilising(obs[j], venv.trim_actions))[0]
+            best[j] = min(best[j], time.perf_counter() - t0)
+    for venv in envs:
+        venv.close()
+    return N_ENVS * steps / best[0], N_ENVS * steps / best[1]
+
+
 def _own_kernel(steps: int = 300) -> tuple[float, float]:
     """(seconds per batch step of ``venv.step``, of its compiled ``step_rows`` alone), one thread, the same
     stabilised flight: what the environment's Python adds to the compiled work."""
@@ -134,8 +153,7 @@ def main() -> dict:
     out: dict = {"num_envs": N_ENVS, "threads": threads}
     out["single_random_steps_per_s"] = round(_single(random=True))
     out["single_stabilised_steps_per_s"] = round(_single(random=False))
-    one = _batch(1, random=False)
-    many = _batch(threads, random=False)
+    one, many = _scaling(threads)
     out["batch_env_steps_per_s"] = {"1_thread": round(one), f"{threads}_threads": round(many)}
     out["batch_scaling"] = round(many / one, 2)
     out["batch_random_env_steps_per_s"] = round(_batch(threads, random=True))
