@@ -242,3 +242,57 @@ def test_linear_policy_at_zero_is_the_trim_hold_and_evaluation_is_seeded(tmp_pat
     np.testing.assert_array_equal(back.actions(obs, trim), w.actions(obs, trim))
     with pytest.raises(ConfigError, match=r"shape \(2, n_obs\), not \(3, 13\)"):
         LinearPolicy(np.zeros((3, 13)))
+
+
+def test_worker_threads_sleep_when_idle_wake_for_the_next_step_and_stop_on_close():
+    """The batched env's persistent workers (ahv.gym.workers): a step after the workers fell asleep gives
+    what one thread gives (the same compiled rows: asserted within ulps, tests/compare.py), and close()
+    ends the threads."""
+    import time
+
+    two, one = FlexibleAHVVectorEnv(num_envs=4, threads=2), FlexibleAHVVectorEnv(num_envs=4, threads=1)
+    for v in (two, one):
+        v.reset(seed=3)
+    actions = np.tile(NEAR_TRIM, (4, 1))
+    assert_ulp(two.step(actions)[0], one.step(actions)[0])
+    workers = two._workers  # noqa: SLF001
+    assert workers is not None and all(t.is_alive() for t in workers._threads)  # noqa: SLF001
+    deadline = time.monotonic() + 10.0
+    while not workers.flags[:, 2].all() and time.monotonic() < deadline:  # asleep after their spin
+        time.sleep(0.01)
+    assert workers.flags[:, 2].all(), "the idle workers did not go to sleep"
+    for _ in range(3):
+        assert_ulp(two.step(actions)[0], one.step(actions)[0])
+    two.close()
+    assert not any(t.is_alive() for t in workers._threads)  # noqa: SLF001
+
+
+def test_an_error_in_a_worker_block_reaches_the_caller_and_the_workers_go_on():
+    """A worker's exception is raised by the step that ran it (never a hang, never lost in a thread); the
+    next step runs. A Python serve loop stands in for the compiled one (the same protocol)."""
+    from ahv.gym.workers import DONE, POSTED, STOP, Workers
+
+    out, fail = np.zeros(4), [True]
+
+    def step(lo, hi, out):
+        if lo > 0 and fail[0]:  # the worker's block, the first time
+            fail[0] = False
+            raise ValueError("block 1 failed")
+        out[lo:hi] += 1.0
+
+    def serve(flags, done, lo, hi, args):
+        for _ in range(100_000):
+            g = int(flags[POSTED])
+            if g == STOP:
+                return STOP
+            if g != done:
+                step(lo, hi, *args)
+                flags[DONE] = done = g
+        return done
+
+    workers = Workers(serve, step, [(0, 2), (2, 4)], (out,))
+    with pytest.raises(ValueError, match="block 1 failed"):
+        workers.run()
+    workers.run()
+    assert out.tolist() == [2.0, 2.0, 1.0, 1.0]
+    workers.close()

@@ -4,7 +4,8 @@
 sub-environment's closed loop is prepared like the single environment's (:func:`ahv.gym.env.new_episode`:
 the same draws from the same seed) and its bundles (:meth:`ahv.sim.engine.ClosedLoop.bundles`) are copied
 into arrays stacked along a leading axis. :func:`step_rows` then advances the sub-environments, blocks of
-them on the cores at once (it releases the GIL; ``threads`` Python threads, default one per core): the
+them on the cores at once (it releases the GIL; ``threads`` threads, default one per core: the caller's and
+persistent workers that wait for the next step spinning in compiled code, :mod:`ahv.gym.workers`): the
 action map, the loop's own kernel
 (:func:`ahv.sim.closed_loop.run_steps` on views of the stacked arrays, the same compiled specialisation
 the single environment runs) and the observation and reward (:func:`ahv.gym.task.observe`). No Python runs
@@ -19,7 +20,6 @@ that step returns its first observation with reward 0, neither terminated nor tr
 from __future__ import annotations
 
 import os
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -32,6 +32,7 @@ from ahv._jit import kernel, plain
 from ahv.errors import OK
 from ahv.gym.env import make_config, new_episode, termination_info
 from ahv.gym.task import N_REWARD_TERMS, OBS_CLIP, REWARD_TERMS, agent_step, observe
+from ahv.gym.workers import DONE, POSTED, SPIN_LOADS, STOP, Workers, load_acquire, store_release
 from ahv.sim.closed_loop import (
     PAUSED,
     LoopState,
@@ -131,6 +132,28 @@ def step_rows(lo, hi, model, forces_t, design_t, ctrl_t, prefilter_s, ap, timing
         task.truncated[i] = st == OK
 
 
+@kernel(releases_gil=True)
+def serve_rows(flags, done, lo, hi, args):
+    """A worker thread's loop (:class:`ahv.gym.workers.Workers`): wait (spinning, the GIL released) for a
+    posted step, run :func:`step_rows` on rows ``lo`` to ``hi - 1``, store the step as done, wait again.
+    Returns the last completed generation after :data:`~ahv.gym.workers.SPIN_LOADS` idle loads (the thread
+    then sleeps), or ``STOP``."""
+    idle = 0
+    while True:
+        g = load_acquire(flags, POSTED)
+        if g == STOP:
+            return STOP
+        if g != done:
+            step_rows(lo, hi, *args)
+            done = g
+            store_release(flags, DONE, g)
+            idle = 0
+        else:
+            idle += 1
+            if idle >= SPIN_LOADS:
+                return done
+
+
 def _stack(loops, n_rows: int) -> Stacked:
     """Empty stacked arrays shaped like the bundles of ``loops[0]`` (profiles padded to ``n_rows``)."""
     b = loops[0].bundles()
@@ -167,8 +190,10 @@ class FlexibleAHVVectorEnv(VectorEnv):
         if not isinstance(threads, int) or threads < 1:
             raise ConfigError(f"ahv/FlexibleAHV-v0 option threads={threads!r} must be an integer >= 1")
         self.threads = threads
-        """Python threads that run blocks of sub-environments at once (the kernel releases the GIL)."""
-        self._pool = ThreadPoolExecutor(threads) if threads > 1 else None
+        """Threads that run blocks of sub-environments at once (the kernel releases the GIL): the caller's
+        and ``threads - 1`` persistent workers (:class:`ahv.gym.workers.Workers`; more threads than cores
+        make them spin against each other)."""
+        self._workers: Workers | None = None  # started at the first step (the kernels' arguments exist then)
         bounds = np.linspace(0, num_envs, threads + 1).round().astype(int)
         self._blocks = [(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:], strict=True) if hi > lo]
         self.config = cfg = make_config(options)
@@ -272,13 +297,12 @@ class FlexibleAHVVectorEnv(VectorEnv):
                 self._new(int(i))
         np.copyto(task.actions, actions, casting="unsafe")
         args = (*self._shared, self._timing, *self._plain_rows, self._steps_per_action)
-        if self._pool is None:
+        if len(self._blocks) == 1:
             step_rows(0, self.num_envs, *args)
-        else:  # the first block on this thread, the others on the pool's
-            jobs = [self._pool.submit(step_rows, lo, hi, *args) for lo, hi in self._blocks[1:]]
-            step_rows(*self._blocks[0], *args)
-            for job in jobs:
-                job.result()
+        else:  # the first block on this thread, the others on the persistent workers
+            if self._workers is None:
+                self._workers = Workers(serve_rows, step_rows, self._blocks, args)
+            self._workers.run()
         terms = task.terms.copy()
         infos: dict[str, Any] = {"reward_terms": {k: terms[:, j] for j, k in enumerate(REWARD_TERMS)}}
         terminated = task.terminated.copy()
@@ -302,9 +326,9 @@ class FlexibleAHVVectorEnv(VectorEnv):
         return termination_info(loop.describe_stop(int(self._task.status[i])))
 
     def close(self, **kwargs: Any) -> None:
-        if self._pool is not None:
-            self._pool.shutdown()
-            self._pool = None
+        if self._workers is not None:
+            self._workers.close()
+            self._workers = None
         super().close(**kwargs)
 
     def _observations(self) -> np.ndarray:
