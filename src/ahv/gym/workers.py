@@ -2,7 +2,7 @@
 
 Why: one agent step of 64 sub-environments is about 0.8 ms of compiled work, 0.4 ms per core on two. A
 ``concurrent.futures`` hand-off (a queue, a future, a condition variable, the sleeping thread's wake-up) costs
-some 50-100 us each way, a quarter of a block: the batch scaled 1.6x on 2 cores (docs/gym.md, "Speed"). Here
+some 50-100 us each way, a quarter of a block: the batch scaled 1.1-1.6x on 2 cores that way (docs/gym.md, "Speed"). Here
 each extra core has a thread that stays inside a compiled, GIL-free kernel between steps and spins on a
 generation counter: the driver publishes a step by a release store of the next generation, runs its own
 block, and spins (acquire loads, without the GIL) until every worker has stored that generation back.
