@@ -1,11 +1,12 @@
 """Persistent worker threads for the batched environment: a hand-off of microseconds, not of a pool's tens.
 
-Why: one agent step of 64 sub-environments is about 0.8 ms of compiled work, 0.4 ms per core on two. A
-``concurrent.futures`` hand-off (a queue, a future, a condition variable, the sleeping thread's wake-up) costs
-some 50-100 us each way, a quarter of a block: the batch scaled 1.1-1.6x on 2 cores that way (docs/gym.md, "Speed"). Here
-each extra core has a thread that stays inside a compiled, GIL-free kernel between steps and spins on a
-generation counter: the driver publishes a step by a release store of the next generation, runs its own
-block, and spins (acquire loads, without the GIL) until every worker has stored that generation back.
+Why: one agent step of 64 sub-environments is about 0.5-0.8 ms of compiled work, half that per core on two.
+A ``concurrent.futures`` hand-off (a queue, a future, a condition variable, the sleeping thread's wake-up)
+costs some 50-100 us each way, a quarter of a block: the batch scaled 1.1-1.6x on 2 cores that way
+(docs/gym.md, "Speed"). Here each extra core has a thread that stays inside a compiled, GIL-free kernel
+between steps and spins on a generation counter: the driver publishes a step by a release store of the next
+generation, runs its own block, and spins (acquire loads, without the GIL) until every worker has stored
+that generation back.
 
 Choice: the spin is bounded (:data:`SPIN_LOADS` loads, about a millisecond), after which the worker returns
 to Python and blocks on a semaphore until the next step, so an environment that is not being stepped (an
