@@ -264,7 +264,7 @@ def write_results(
     import h5netcdf
 
     from ahv.calibration import describe_calibration
-    from ahv.sim.metrics import METRIC_UNITS
+    from ahv.sim.metrics import METRIC_UNITS, RUN_METRICS
     from ahv.sim.results import CHANNEL_UNITS
     from ahv.sim.results import provenance as sim_provenance
 
@@ -274,7 +274,7 @@ def write_results(
         raise ConfigError(f"cannot write results: runs {missing[:10]} have no record")
     camp = plan.campaign
     n, nt, channels = plan.n_runs, int(plan.time.size), plan.channels
-    metric_names = [k for k in METRIC_UNITS if k != "status"]
+    metric_names = list(RUN_METRICS)
     criteria = camp.criteria
     dtype = np.float32 if camp.output.dtype == "float32" else np.float64
     coords_attr = " ".join(plan.params)

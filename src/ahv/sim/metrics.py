@@ -78,7 +78,7 @@ from ahv.sim.filters import PADLEN, filtfilt_lowpass
 from ahv.sim.results import SimResult
 from ahv.units import DEG
 
-__all__ = ["METRIC_UNITS", "POSITION_TOLERANCE", "RATE_TOLERANCE", "compute_metrics"]
+__all__ = ["METRIC_UNITS", "POSITION_TOLERANCE", "RATE_TOLERANCE", "RUN_METRICS", "compute_metrics"]
 
 POSITION_TOLERANCE = 1e-6
 """Absolute tolerance [rad, or - for Phi] for "at a position limit"."""
@@ -124,6 +124,9 @@ METRIC_UNITS: dict[str, str] = {
     "status": "",
 }
 """Unit of every key :func:`compute_metrics` returns (``eta`` is dimensionless in the state layout)."""
+RUN_METRICS: tuple[str, ...] = tuple(k for k in METRIC_UNITS if k != "status")
+"""The numeric metrics of a run (:data:`METRIC_UNITS` without ``status``): a campaign's ``metric`` axis,
+the tuning objectives' and constraints' metrics."""
 
 _NAN = math.nan
 

@@ -31,12 +31,6 @@ from ahv.tune.objective import score
 __all__ = ["holdout_comparison", "run_holdout", "write_outputs", "write_tables"]
 
 
-def _metric_names() -> list[str]:
-    from ahv.tune.study import metric_names
-
-    return metric_names()
-
-
 def _text(path: Path, text: str) -> None:
     atomic_write(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
 
@@ -79,7 +73,9 @@ def write_tables(out: Path, spec: Any, plan: Any, records: list[Any], best: Any)
     """``trials.csv``, ``study.nc`` and ``best.toml`` from the told trials (also of a stopped study)."""
     import xarray as xr
 
-    names = _metric_names()
+    from ahv.sim.metrics import RUN_METRICS
+
+    names = list(RUN_METRICS)
     params = [p.path for p in spec.parameter]
     cons = [c.label() for c in spec.constraint]
     files: dict[str, Path] = {}

@@ -119,12 +119,6 @@ FORMAT_VERSION = 1
 """Version of the study's layout (journal, trial records); part of the fingerprint."""
 
 
-def _metric_names() -> tuple[str, ...]:
-    from ahv.sim.metrics import METRIC_UNITS
-
-    return tuple(k for k in METRIC_UNITS if k != "status")
-
-
 class Parameter(StrictModel):
     """One tuned field of the controller's configuration.
 
@@ -178,7 +172,8 @@ class _Requirement(StrictModel):
     @field_validator("metric", mode="after")
     @classmethod
     def _known(cls, metric: str) -> str:
-        names = _metric_names()
+        from ahv.sim.metrics import RUN_METRICS as names
+
         if metric not in names and metric not in CATEGORICAL:
             raise ValueError(
                 f"{metric!r} is not a metric; expected one of {', '.join((*CATEGORICAL, *names))}"

@@ -37,6 +37,7 @@ from ahv.campaign.plan import CampaignPlan
 from ahv.campaign.runner import _Silent  # the campaign's silent progress reporter, shared
 from ahv.errors import ConfigError
 from ahv.fileio import atomic_write, ensure_dir
+from ahv.sim.metrics import RUN_METRICS
 from ahv.tune.objective import Score, penalised, score
 from ahv.tune.spec import TuneSpec, complete_table, load_spec, trial_table
 
@@ -116,13 +117,6 @@ class TuneResult:
                 if self.best is not None else "no feasible trial")  # fmt: skip
         return (f"TuneResult({self.name!r}, {len(self.trials)} trials, {self.n_feasible} feasible, {best}, "
                 f"out={str(self.out)!r})")  # fmt: skip
-
-
-def metric_names() -> list[str]:
-    """The metrics a run reports (:data:`ahv.sim.metrics.METRIC_UNITS` without ``status``)."""
-    from ahv.sim.metrics import METRIC_UNITS
-
-    return [k for k in METRIC_UNITS if k != "status"]
 
 
 def _constraints(trial) -> list[float]:
@@ -264,7 +258,7 @@ def tune(
     run_seed = spec.seed if spec.seed is not None else campaign.seed
     plan = CampaignPlan.build(campaign, runs=spec.runs_per_trial, seed=run_seed)
     criteria = campaign.criteria
-    names = metric_names()
+    names = list(RUN_METRICS)
     start_table = complete_table(plan.base.controller)
     out_dir = ensure_dir(Path(out) if out is not None else Path(spec.name))
     (out_dir / TRIALS_DIR).mkdir(exist_ok=True)
@@ -437,7 +431,7 @@ def _evaluate(plan: CampaignPlan, spec: TuneSpec, trials: list[Any], params: lis
               start: dict[str, Any], batch_no: int, executor: Executor, report: Any,
               criteria: Any) -> list[TrialRecord]:  # fmt: skip
     """Run every trial's K runs over the executor at once (one task per trial and run) and collect them."""
-    names = metric_names()
+    names = list(RUN_METRICS)
     K = spec.runs_per_trial
     tables: list[dict[str, Any] | None] = []
     invalid: dict[int, str] = {}
