@@ -219,8 +219,9 @@ def test_report_in_headless_chromium_dom_has_tables_and_loaded_images(quick, sum
         assert ids <= dom.row_ids, f"{section} rows missing from the DOM"
     assert dom.n_rows > 100
     pngs = [src for src in dom.images if src.startswith("data:image/png;base64,")]
-    # the envelope map, Fig. 3, Fig. 4, Fig. 2, the paper-matched plant's Figs. 3-4 and "Beyond the paper"
-    assert len(pngs) == 7 == len(dom.images)
+    # the envelope map, Fig. 3, Fig. 4, Fig. 2, the paper-matched plant's Figs. 3-4, "Beyond the paper" and
+    # its "Tuned" fig3 (the quick run has no hold-out figure)
+    assert len(pngs) == 8 == len(dom.images)
     for src in pngs:
         data = base64.b64decode(src.split(",", 1)[1], validate=True)
         image = matplotlib.image.imread(io.BytesIO(data), format="png")
@@ -351,3 +352,46 @@ def test_ctrl_c_during_a_run_exits_130_and_marks_the_unfinished_tasks(tmp_path):
     assert summary["interrupted"] and not summary["complete"]
     assert any(s in ("interrupted", "not run") for s in status.values())
     assert (out / "report.html").is_file()
+
+
+@pytest.mark.slow
+def test_tuned_comparison_flies_the_same_plants_and_the_corners_the_verdict_tests_pin(tmp_path):
+    """The report's "Tuned" part: the fig4 corners as tests/test_verdicts.py and docs/tuning.md count them
+    (paper's gains 3 of 8, ptsmc-robust 6 of 8, ptsmc_plus 8 of 8), a hold-out that is the first runs of the
+    ptsmc-robust study's hold-out (same dispersed plants for the three controllers), and every number of the
+    section on the page."""
+    from ahv.campaign.config import load_campaign
+    from ahv.campaign.plan import sample_values
+    from ahv.campaign.store import open_results
+    from ahv.tune.spec import load_spec
+
+    out = tmp_path / "r"
+    s = rp.reproduce(out, only=["tuned"], calibration=None, tuned_runs=3)
+    assert [t["status"] for t in s["tasks"]] == ["done"], s["tasks"]
+    t = s["tuned"]
+    assert t["corners_passed"] == {"paper": 3, "robust": 6, "plus": 8} and t["corners_total"] == 8
+    seed = load_spec("ptsmc-robust").holdout.seed
+    assert t["holdout_seed"] == seed == 7 and t["holdout_runs"] == 3
+    camp = load_campaign("fig4-mc")
+    study_holdout = sample_values(camp, 1000, seed)[:3]  # the study's hold-out of 1000 runs, its first 3
+    names = [d.param for d in camp.dispersion]
+    rates = {}
+    for key, name in (("paper", "fig4-mc"), ("robust", "fig4-mc"), ("plus", "fig4-mc-plus")):
+        with open_results(out / "campaigns" / "tuned" / f"{key}-{name}") as ds:
+            flown = np.stack([ds[n].values for n in names], axis=1)
+            rates[key] = float(ds["passed"].values.mean())
+        np.testing.assert_array_equal(flown, study_holdout)
+    assert {k: t["holdout_rows"][0][k] for k in rates} == rates
+    assert sum(r["runs"] for r in t["margin_rows"]) == 3
+    assert {"figures/tuned_fig3.png", "figures/tuned_holdout.png"} <= set(s["files"])
+    page = parse((out / "report.html").read_text(encoding="utf-8"))
+    shown = 0
+    for path, parent, key in iter_leaves(t):
+        if path and path[0] in ("labels", "campaigns", "fig3_scenarios", "fig3_statuses"):
+            continue  # column headings and notes
+        if key in ("fig3_png", "holdout_png"):
+            continue  # the embedded figures
+        where = path_text(("tuned", *path))
+        assert page.cells.get(where) == cell_text(parent, key), where
+        shown += 1
+    assert shown > 60

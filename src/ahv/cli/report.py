@@ -108,7 +108,8 @@ def reproduce(
         list[str] | None,
         typer.Option(
             help="Run only this task (repeatable): table1, table2, envelope, fig3, fig4, fig2a-c, fig2, and "
-            "the paper-matched plant's matched_table1, matched_table2, matched_fig3, matched_fig4."
+            "the paper-matched plant's matched_table1, matched_table2, matched_fig3, matched_fig4, and "
+            "beyond the paper: beyond, tuned."
         ),
     ] = None,
     force_source: Annotated[
@@ -118,6 +119,15 @@ def reproduce(
         ),
     ] = None,
     calibration: CalibrationOption = None,
+    tuned_runs: Annotated[
+        int | None,
+        typer.Option(
+            min=0,
+            help="Hold-out runs per controller of the 'tuned' comparison (the paper's gains, ptsmc-robust, "
+            "ptsmc_plus on fig4-mc's dispersions; default 50, 0: none, 1000: the ptsmc-robust study's whole "
+            "hold-out, about 10 min on 2 cores). Not run with --quick.",
+        ),
+    ] = None,
     json_out: JsonOption = False,
 ) -> None:
     """Regenerate the paper's Tables 1-2 and Figs. 2-4 beside the published values, into OUT.
@@ -125,8 +135,10 @@ def reproduce(
     Writes report.html (self-contained), summary.json (paper value, ours, deviation, tolerance and a pass /
     miss mark for every number), figures/*.png and timeseries/*.nc|.csv. Beside the first-principles model
     (the verdict) it runs, clearly labelled and counted apart, the paper-matched plant: Tables 1-2 and Figs.
-    3-4 with the calibration chen2020-matched (--calibration: another, or none). The full run takes well under
-    a minute once the force tables are cached (a first build adds about half a minute each, once).
+    3-4 with the calibration chen2020-matched (--calibration: another, or none), and beyond the paper:
+    ptsmc_plus on fig3-plus, and the paper's gains, the tuned ptsmc-robust and ptsmc_plus side by side on
+    fig4-corners, a hold-out of fig4-mc and fig3. The full run takes a few minutes once the force tables
+    are cached (a first build adds about half a minute each, once).
     """
     from ahv.report.reproduce import MATCHED_CALIBRATION
     from ahv.report.reproduce import reproduce as run
@@ -142,6 +154,7 @@ def reproduce(
             reporter=reporter,
             command=["ahv", *sys.argv[1:]],
             calibration=MATCHED_CALIBRATION if calibration is None else calibration,
+            tuned_runs=tuned_runs,
         )
     except KeyboardInterrupt:
         typer.echo(

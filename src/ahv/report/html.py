@@ -473,19 +473,42 @@ def _provenance(s: Mapping) -> str:
     )
 
 
-def _beyond(s: Mapping, out_dir: Path) -> str:
-    """The "Beyond the paper" comparison: outside the paper's verdicts (no marks)."""
-    out = [
+_OPENINGS = {
+    "beyond": (
         '<h2 id="beyond">Beyond the paper: ptsmc_plus (not part of the reproduction)</h2>',
-        "<p>Not a verdict on the paper: a second built-in controller, <code>ptsmc_plus</code> (the paper's "
+        "Not a verdict on the paper: a second built-in controller, <code>ptsmc_plus</code> (the paper's "
         "loops with a velocity reference limited by the estimated thrust margin and an altitude hold; "
         "docs/controller.md, &quot;Beyond the paper&quot;), and the paper's controller on the same scenario, "
-        "fig3-plus (dV = +50 m/s, no alpha step, altitude held by ptsmc_plus only).</p>",
-    ]
-    b = s.get("beyond")
+        "fig3-plus (dV = +50 m/s, no alpha step, altitude held by ptsmc_plus only).",
+    ),
+    "tuned": (
+        '<h3 id="tuned">Tuned: the paper\'s gains, ptsmc-robust and ptsmc_plus</h3>',
+        "Is the paper's weakness on its own perturbations its gains or its structure? The paper's gains "
+        "(Tables 3-4), the gains <code>ahv tune ptsmc-robust</code> found on fig4-mc's dispersions "
+        "(docs/tuning.md) and <code>ptsmc_plus</code> fly the same plants: the paper's gains and "
+        "ptsmc-robust on fig4 (campaigns fig4-corners and fig4-mc, their criteria), ptsmc_plus on its "
+        "counterparts fig4-corners-plus and fig4-mc-plus (fig4-plus: 150-s runs, altitude held, its own "
+        "criteria) and on fig3-plus for fig3.",
+    ),
+}
+"""The heading and introduction of the "Beyond the paper" section and of its "Tuned" part."""
+
+
+def _opening(s: Mapping, key: str, what: str) -> tuple[list[str], Any]:
+    """A section's heading and introduction (:data:`_OPENINGS`), and its part of the summary (a "not run"
+    note when absent)."""
+    heading, intro = _OPENINGS[key]
+    out, part = [heading, f"<p>{intro}</p>"], s.get(key)
+    if not part:
+        out.append(_not_run(what))
+    return out, part
+
+
+def _beyond(s: Mapping, out_dir: Path) -> str:
+    """The "Beyond the paper" comparison: outside the paper's verdicts (no marks)."""
+    out, b = _opening(s, "beyond", "Beyond the paper")
     if not b:
-        out.append(_not_run("Beyond the paper"))
-        return "".join(out)
+        return "".join(out) + _tuned(s, out_dir)
     out.append(_image(out_dir, b.get("png"), "fig3-plus: ptsmc vs ptsmc_plus"))
     labels = [k for k in (b.get("statuses") or {})]
     body = []
@@ -493,6 +516,68 @@ def _beyond(s: Mapping, out_dir: Path) -> str:
         cells = "".join(_cell(row, lab, ("beyond", "rows", i)) for lab in labels)
         body.append(f"<tr><td>{_e(row['metric'])}</td><td>{_e(row['unit'])}</td>{cells}</tr>")
     out.append(_table(("metric", "unit", *labels), body))
+    out.append(_tuned(s, out_dir))
+    return "".join(out)
+
+
+def _span(parent: Mapping, key: str, path: Sequence) -> str:
+    return f'<span data-path="{_e(path_text((*path, key)))}">{_e(cell_text(parent, key))}</span>'
+
+
+def _rows_table(t: Mapping, part: str, first: str, labels: Mapping[str, str], unit: bool = True) -> str:
+    """A table of ``t[part]``: the row's ``first`` field (and its unit), then one cell per controller."""
+    body = []
+    for i, row in enumerate(t[part]):
+        path = ("tuned", part, i)
+        cells = "".join(_cell(row, k, path, "num" if not isinstance(row[k], str) else "") for k in labels)
+        head = _cell(row, first, path, "") + (_cell(row, "unit", path, "") if unit else "")
+        body.append(f"<tr>{head}{cells}</tr>")
+    return _table((first, *(("unit",) if unit else ()), *labels.values()), body)
+
+
+def _tuned(s: Mapping, out_dir: Path) -> str:
+    """The "Tuned" part of "Beyond the paper" (:mod:`ahv.report.tuned`; no marks)."""
+    out, t = _opening(s, "tuned", "The tuned comparison")
+    if not t:
+        return "".join(out)
+    labels = t["labels"]
+    p = ("tuned",)
+    out.append("<p>fig3 (no perturbation, no disturbance):</p>")
+    out.append(_image(out_dir, t.get("fig3_png"), "fig3: the paper's gains, ptsmc-robust, ptsmc_plus"))
+    out.append(_rows_table(t, "fig3_rows", "metric", labels))
+    hold = (
+        f"{_span(t, 'holdout_runs', p)} runs of fig4-mc's dispersions with seed "
+        f"{_span(t, 'holdout_seed', p)} "
+        "(the ptsmc-robust study's hold-out seed: runs the study never flew; <code>ahv reproduce "
+        "--tuned-runs 1000</code> for its whole hold-out)"
+    )
+    if t.get("corner_rows") is None:
+        out.append(
+            f'<p class="note">fig4-corners and the fig4-mc hold-out ({hold}): not run in quick mode '
+            "(100-s runs over three campaigns each); run <code>ahv reproduce</code> without --quick.</p>"
+        )
+        return "".join(out)
+    passed = " · ".join(
+        f"{_e(labels[k])}: {_span(t['corners_passed'], k, (*p, 'corners_passed'))}" for k in labels
+    )
+    out.append(f"<p>fig4-corners (the 8 corners of the Eq. (59) box): corners passed of "
+               f"{_span(t, 'corners_total', p)}: {passed}.</p>")  # fmt: skip
+    out.append(_rows_table(t, "corner_rows", "corner", labels, unit=False))
+    if t.get("holdout_rows") is None:
+        out.append(f'<p class="note">The hold-out ({hold}): not run.</p>')
+        return "".join(out)
+    out.append(f"<p>Hold-out: {hold}.</p>")
+    out.append(_rows_table(t, "holdout_rows", "metric", labels))
+    out.append("<p>Pass rate by the run's thrust margin (thrust factor - drag factor): where the drag "
+               "exceeds the thrust, the throttle sits at its limit and no gain of the paper's structure "
+               "follows the velocity step.</p>")  # fmt: skip
+    out.append(_image(out_dir, t.get("holdout_png"), "hold-out pass rate by thrust margin"))
+    body = []
+    for i, row in enumerate(t["margin_rows"]):
+        path = (*p, "margin_rows", i)
+        body.append(f"<tr>{_cell(row, 'margin', path, '')}{_cell(row, 'runs', path)}"
+                    + "".join(_cell(row, k, path) for k in labels) + "</tr>")  # fmt: skip
+    out.append(_table(("thrust - drag", "runs", *labels.values()), body))
     return "".join(out)
 
 

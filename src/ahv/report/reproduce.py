@@ -94,6 +94,8 @@ TASK_TITLES = {
     "matched_fig3": "Paper-matched plant: Fig. 3, nominal SCFDM run",
     "matched_fig4": "Paper-matched plant: Fig. 4, perturbed and disturbed SCFDM run",
     "beyond": "Beyond the paper: ptsmc_plus and the paper's controller on fig3-plus",
+    "tuned": "Beyond the paper, tuned: the paper's gains, ptsmc-robust and ptsmc_plus on fig4-corners, a "
+    "hold-out of fig4-mc and fig3",
 }
 """Task name -> title, in run order."""
 MATCHED_TASKS = tuple(n for n in TASK_TITLES if n.startswith("matched_"))
@@ -111,6 +113,8 @@ _FIG_FILES = {
     "matched_fig3": "figures/matched_fig3.png",
     "matched_fig4": "figures/matched_fig4.png",
     "beyond": "figures/beyond_fig3_plus.png",
+    "tuned_fig3": "figures/tuned_fig3.png",
+    "tuned_holdout": "figures/tuned_holdout.png",
 }
 ENVELOPE_GRID = {"mach": (5.0, 10.0, 11), "altitude_m": (20_000.0, 34_000.0, 8)}
 """The report's envelope grid (LO, HI, N): steps Mach 0.5 and 2 km, so both paper points are nodes."""
@@ -354,6 +358,7 @@ class _Context:
     table: Any = None
     interrupts: _InterruptGuard = field(default_factory=_InterruptGuard)
     matched: _Matched | None = None
+    tuned_runs: int = 0
 
     def checkpoint(self) -> None:
         """A safe point to stop at after Ctrl-C (see :class:`_InterruptGuard`)."""
@@ -907,6 +912,7 @@ def _task_beyond(ctx: _Context) -> None:
     for label, ctrl in (("paper's controller (ptsmc)", PTSMCConfig()), ("ptsmc_plus", None)):
         runs[label] = simulate(s, force_model=ctx.force_model, table=table, controller=ctrl)
         ctx.checkpoint()
+    ctx.results["fig3-plus"] = runs["ptsmc_plus"]
     png = _save_png(
         ctx,
         _FIG_FILES["beyond"],
@@ -926,6 +932,53 @@ def _task_beyond(ctx: _Context) -> None:
     }
 
 
+def _task_tuned(ctx: _Context) -> None:
+    """The paper's gains, the tuned ``ptsmc-robust`` and ``ptsmc_plus`` side by side (:mod:`ahv.report.tuned`:
+    fig3, and unless ``quick`` the fig4 corners and a hold-out of fig4-mc's dispersions)."""
+    from ahv.report.tuned import CONTROLLERS, plot_margin_bins, tuned_comparison
+    from ahv.sim.plots import plot_comparison
+    from ahv.sim.simulate import simulate
+
+    def run(s: Any) -> Any:
+        return simulate(
+            s, force_model=ctx.force_model, table=ctx.table if s.force_source == "table" else None
+        )
+
+    section, fig3, dirs = tuned_comparison(
+        ctx.out,
+        runs=ctx.tuned_runs,
+        quick=ctx.quick,
+        scenario=ctx.scenario,
+        simulate_run=run,
+        force_source=ctx.force_source,
+        fig3_paper=ctx.results.get("fig3"),
+        fig3_plus=ctx.results.get("fig3-plus"),
+        checkpoint=ctx.checkpoint,
+    )
+    for d in dirs.values():
+        ctx.add_file(d / "campaign.nc")
+    section["fig3_png"] = _save_png(
+        ctx,
+        _FIG_FILES["tuned_fig3"],
+        lambda p: plot_comparison(
+            {f"{CONTROLLERS[k]} ({section['fig3_scenarios'][k]})": r for k, r in fig3.items()},
+            p,
+            panels=("V", "alpha", "phi", "h"),
+            title="fig3: the paper's gains, ptsmc-robust, ptsmc_plus (fig3-plus)",
+        ),
+    )
+    section["holdout_png"] = None
+    if section["margin_rows"]:
+        title = (f"hold-out of fig4-mc's dispersions: {section['holdout_runs']} runs, seed "
+                 f"{section['holdout_seed']}")  # fmt: skip
+        section["holdout_png"] = _save_png(
+            ctx,
+            _FIG_FILES["tuned_holdout"],
+            lambda p: plot_margin_bins(section["margin_rows"], CONTROLLERS, p, title),
+        )
+    ctx.summary["tuned"] = section
+
+
 _TASK_FUNCS: dict[str, Callable[[_Context], None]] = {
     "table1": _task_table1,
     "table2": _task_table2,
@@ -943,6 +996,7 @@ _TASK_FUNCS: dict[str, Callable[[_Context], None]] = {
     "matched_fig3": _figure_task("fig3", matched=True),
     "matched_fig4": _figure_task("fig4", matched=True),
     "beyond": _task_beyond,
+    "tuned": _task_tuned,
 }
 
 
@@ -1049,6 +1103,7 @@ def reproduce(
     reporter: Reporter | None = None,
     command: Sequence[str] | None = None,
     calibration: str | None = MATCHED_CALIBRATION,
+    tuned_runs: int | None = None,
 ) -> dict[str, Any]:
     """Regenerate the paper's Tables 1-2 and Figs. 2-4 into ``out`` (files: module docstring).
 
@@ -1070,6 +1125,9 @@ def reproduce(
         The paper-matched plant's calibration (a shipped name or a file, :func:`ahv.calibration.
         load_calibration`), run by the ``matched_*`` tasks beside the first-principles model; ``None`` or
         ``"none"``: no matched plant. Default :data:`MATCHED_CALIBRATION`.
+    tuned_runs : int, optional
+        Hold-out runs per controller of the ``tuned`` task (default :data:`ahv.report.tuned.HOLDOUT_RUNS`;
+        0: none; 1000: the ``ptsmc-robust`` study's whole hold-out). Not run with ``quick``.
 
     Returns
     -------
@@ -1092,6 +1150,12 @@ def reproduce(
 
     if force_source not in (None, "direct", "table"):
         raise InputError(f"force_source={force_source!r} must be 'direct' or 'table'")
+    if tuned_runs is None:
+        from ahv.report.tuned import HOLDOUT_RUNS
+
+        tuned_runs = HOLDOUT_RUNS
+    if isinstance(tuned_runs, bool) or not isinstance(tuned_runs, int) or not 0 <= tuned_runs <= 100_000:
+        raise InputError(f"tuned_runs={tuned_runs!r} must be an integer in [0, 100000]")
     only = None if only is None else [str(n) for n in only]
     wanted = set(TASK_TITLES) if only is None else set(only)
     unknown = wanted - set(TASK_TITLES)
@@ -1124,10 +1188,13 @@ def reproduce(
         "scenarios": {},
         "figures": {},
         "matched": None,
+        "tuned": None,
         "modelling_choices": [],
         "files": [],
     }
-    ctx = _Context(out_dir, quick, force_source, summary, ForceModel(), DynamicsOptions())
+    ctx = _Context(
+        out_dir, quick, force_source, summary, ForceModel(), DynamicsOptions(), tuned_runs=tuned_runs
+    )
     if matched_calibration is not None:
         ctx.matched = _matched_plant(ctx, str(calibration), matched_calibration)
         summary["matched"] = ctx.matched.section
