@@ -1,6 +1,7 @@
 """The ``ahv`` command line, run as a real subprocess (exit codes, stdout/stderr separation)."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -75,3 +76,29 @@ def test_help_shows_units_in_brackets():
     r = run("trim", "--help")
     assert r.returncode == 0
     assert "Geometric altitude [m]." in r.stdout
+
+
+def test_the_builtin_lists_name_every_builtin_and_a_closed_pipe_is_quiet():
+    """`ahv scenarios`, `ahv campaign --list`, `ahv tune --list`: a heading, then one aligned line per
+    built-in (the names of list_scenarios / list_campaigns / list_specs); a reader that leaves early
+    (`| head -1`) gets no error message, and the exit code is Python's for a broken pipe (1)."""
+    from ahv.campaign.config import list_campaigns
+    from ahv.sim.scenario import list_scenarios
+    from ahv.tune.spec import list_specs
+
+    for args, found in ((("scenarios",), list_scenarios()), (("campaign", "--list"), list_campaigns()),
+                        (("tune", "--list"), list_specs())):  # fmt: skip
+        r = run(*args)
+        assert r.returncode == 0, r.stderr
+        heading, *lines = r.stdout.splitlines()
+        assert heading.startswith("Built-in ")
+        assert [line.split()[0] for line in lines] == list(found)
+        assert len({line.index(found[name][:20]) for line, name in zip(lines, found, strict=True)}) == 1
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # the reader has left before the first line: every write meets a closed pipe
+    try:
+        r = subprocess.run([sys.executable, "-m", "ahv", "scenarios"], stdout=write_end,
+                           stderr=subprocess.PIPE, text=True, timeout=120)  # fmt: skip
+    finally:
+        os.close(write_end)
+    assert r.returncode == 1 and r.stderr == "", r.stderr

@@ -29,6 +29,7 @@ from ahv.cli.common import (
     command,
     controller_table,
     emit,
+    list_builtins,
     warn_calibration,
 )
 from ahv.errors import ConfigError, InputError
@@ -94,10 +95,7 @@ class RichProgress:
 def _list() -> None:
     from ahv.campaign.config import list_campaigns
 
-    found = list_campaigns()
-    typer.echo("Built-in campaigns (ahv campaign NAME, or a campaign TOML path):")
-    for name, description in found.items():
-        typer.echo(f"  {name}  {description}")
+    list_builtins("campaigns", "ahv campaign NAME, or a campaign TOML path", list_campaigns())
 
 
 def campaign(

@@ -159,6 +159,9 @@ def _guarded(run: Callable[[], Any]) -> Any:
         return run()
     except (InputError, ConfigError) as exc:
         fail(str(exc), 2)
+    except BrokenPipeError:  # the reader left (`ahv ... | head`): nothing to tell it; Python's EPIPE code 1
+        os.dup2(os.open(os.devnull, os.O_WRONLY), 1)  # the exit's flush of stdout must not fail again
+        raise typer.Exit(1) from None
     except (AhvError, OSError) as exc:
         fail(str(exc), 1)
 
@@ -172,6 +175,14 @@ def command(app: typer.Typer, func: Callable, name: str | None = None) -> Callab
         return _guarded(lambda: func(*args, **kwargs))
 
     return app.command(name)(wrapper)
+
+
+def list_builtins(what: str, usage: str, found: dict[str, str]) -> None:
+    """``--list`` of a command: the built-in ``what`` (names and descriptions, aligned) and how to use one."""
+    width = max((len(name) for name in found), default=0)
+    typer.echo(f"Built-in {what} ({usage}):")
+    for name, description in found.items():
+        typer.echo(f"  {name:<{width}}  {description}")
 
 
 def emit(data: dict[str, Any], as_json: bool, title: str = "") -> None:

@@ -17,6 +17,7 @@ from ahv.cli.common import (
     command,
     controller_table,
     emit,
+    list_builtins,
     warn_calibration,
 )
 from ahv.errors import InputError
@@ -44,10 +45,7 @@ def scenarios(
     if json_out:
         typer.echo(json.dumps({"scenarios": found}))
         return
-    width = max(len(name) for name in found)
-    typer.echo("Built-in scenarios (ahv simulate NAME, or a scenario TOML path):")
-    for name, description in found.items():
-        typer.echo(f"  {name:<{width}}  {description}")
+    list_builtins("scenarios", "ahv simulate NAME, or a scenario TOML path", found)
 
 
 def simulate(

@@ -25,6 +25,7 @@ from ahv.cli.common import (
     WorkersOption,
     command,
     emit,
+    list_builtins,
 )
 from ahv.errors import ConfigError, InputError
 
@@ -34,9 +35,7 @@ __all__ = ["tune"]
 def _list() -> None:
     from ahv.tune.spec import list_specs
 
-    typer.echo("Built-in tuning specs (ahv tune NAME, or a spec TOML path):")
-    for name, description in list_specs().items():
-        typer.echo(f"  {name}  {description}")
+    list_builtins("tuning specs", "ahv tune NAME, or a spec TOML path", list_specs())
 
 
 def tune(
