@@ -57,7 +57,7 @@ Examples
 --------
 >>> s = load_spec("ptsmc-robust")
 >>> s.runs_per_trial, [p.path for p in s.parameter][:2]
-(16, ['gains.velocity.k1', 'gains.velocity.k2'])
+(256, ['gains.velocity.k1', 'gains.velocity.k2'])
 """
 
 from __future__ import annotations
