@@ -8,8 +8,9 @@ machine, ``ahv table build``):
 * ``warm_s``: with ahv's own cache warm (best of 3), against ``import_numba_numpy_s``, ``python -c "import
   numba, numpy"`` (best of 3) -- ``warm_over_import`` is their ratio (target <= 2);
 * ``sweep``: ten ``simulate(load_scenario("fig3"))`` calls in one process without passing a table
-  (the table opened once, ``ahv.table.cached_table``) against the same with the table passed in: the
-  slowest call over the kernel's speed (target: within 10 %).
+  (the table opened once, ``ahv.table.cached_table``) against the same with the table passed in, the two
+  alternately (ABBA: the machine's speed drifts over seconds): ``worst_over_kernel``, the largest ratio of
+  a call without the table to its neighbour with it (target: within 10 %), and their median.
 
 Prints one JSON line.
 
@@ -36,8 +37,11 @@ from ahv.forces.model import ForceModel
 s = load_scenario("fig3")
 simulate(s)  # warm: kernels loaded, table opened, trim memoised
 table = cached_table(ForceModel(), progress=False)
-passed = [simulate(s, table=table).info["wall_time_s"] for _ in range(10)]
-alone = [simulate(s).info["wall_time_s"] for _ in range(10)]
+passed, alone = [], []
+for i in range(10):  # alternately, ABBA: the machine's drift over seconds lands on both sides
+    for with_table in ((True, False) if i % 2 == 0 else (False, True)):
+        (passed if with_table else alone).append(
+            simulate(s, table=table).info["wall_time_s"] if with_table else simulate(s).info["wall_time_s"])
 print(json.dumps({"with_table_s": passed, "without_table_s": alone}))
 """
 
@@ -64,11 +68,12 @@ def main(cold: bool = True) -> dict:
         sweep = subprocess.run([sys.executable, "-c", SWEEP], env=env, cwd=tmp, check=True,
                                capture_output=True, text=True)  # fmt: skip
         calls = json.loads(sweep.stdout.strip().splitlines()[-1])
-        kernel = min(calls["with_table_s"])
+        pairs = [b / a for a, b in zip(calls["with_table_s"], calls["without_table_s"], strict=True)]
         out["sweep"] = {
-            "with_table_best_s": round(kernel, 4),
+            "with_table_best_s": round(min(calls["with_table_s"]), 4),
             "without_table_worst_s": round(max(calls["without_table_s"]), 4),
-            "worst_over_kernel": round(max(calls["without_table_s"]) / kernel, 3),
+            "worst_over_kernel": round(max(pairs), 3),
+            "median_over_kernel": round(sorted(pairs)[len(pairs) // 2], 3),
         }
         out["targets"] = {"cold_s": 30.0, "warm_over_import": 2.0, "worst_over_kernel": 1.1}
         out["load_average"] = round(os.getloadavg()[0], 2)
