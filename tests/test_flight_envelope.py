@@ -200,8 +200,12 @@ def test_design_point_keeps_the_constant_limit(table):
     off = simulate(short.model_copy(update={"actuators": short.actuators.model_copy(
         update={"phi_choke_limit": False})}), table=table)  # fmt: skip
     assert np.all(on.channels["phi_limit"] == 0.55)
+    # Not bit for bit: with the limit on, the flight computer's estimate of it comes from the table's
+    # lookup, whose last bit depends on the compile order (tests/compare.py); a CI run saw V differ by
+    # 2 ulps. 1e-12 of each channel's scale is a thousand times that and far below any physical change.
     for name in ("V", "alpha", "phi", "eta_f"):
-        np.testing.assert_array_equal(on.channels[name], off.channels[name])  # the same compiled loop
+        a, b = on.channels[name], off.channels[name]
+        np.testing.assert_allclose(a, b, rtol=0.0, atol=1e-12 * np.abs(b).max(), err_msg=name)
 
 
 # --- the default table off the design point, against the direct forces -----------------------------------
