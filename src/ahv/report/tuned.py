@@ -11,7 +11,7 @@ hold-out (its seed, ``src/ahv/data/tune/ptsmc-robust.toml``): runs the study nev
 study's hold-out exactly (the numbers of docs/tuning.md) and a smaller ``runs`` its first part.
 
 Choice of the hold-out's default size (:data:`HOLDOUT_RUNS` = 50): the report is the README's main job,
-and 50 runs per controller (with the corners, 174 runs of 100-150 s, about half a minute on 2 cores) give a
+and 50 runs per controller (with the corners, 174 runs of 100-150 s, about 20 s on 2 cores) give a
 pass rate to about +-0.07 (one standard error): enough to rank 0.44, 0.65 and 0.95;
 ``ahv reproduce --tuned-runs 1000`` gives the study's whole hold-out (docs/tuning.md's numbers).
 """
