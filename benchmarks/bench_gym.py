@@ -15,6 +15,10 @@ Measured in one run (10-ms agent steps of 1-ms RK4 physics, the default task on 
   ``batch_over_kernel``: its time per environment step over ten physics steps of one closed loop in one
   long call (``ClosedLoop.step`` holding the trim inputs for 100,000 steps): the same work plus what
   interleaving 64 loops costs the caches;
+  ``batch_over_compiled_env``: the same time over one environment flown by :func:`stabilising` inside one
+  compiled call (its agent step and the policy compiled: the same physics steps, observations and rewards
+  as a sub-environment's, without the batch; timed in the same alternation as the batches) -- target
+  <= 1.15;
 * ``batch_over_sync``: the batched env's throughput over ``gymnasium.vector.SyncVectorEnv`` of 64 single
   environments (same actions) -- target >= 2.5.
 
@@ -79,22 +83,26 @@ def _batch(threads: int, random: bool, steps: int = 300) -> float:
     return rate
 
 
-def _scaling(threads: int, blocks: int = 12, steps: int = 100) -> tuple[float, float]:
-    """Stabilised env steps per second of the batched env on one thread and on ``threads``, timed in
-    alternating blocks of ``steps`` batch steps, the fastest block of each: on a shared machine a
-    neighbour's burst lands in one block, not in one configuration's whole measurement."""
+def _scaling(threads: int, blocks: int = 12, steps: int = 100) -> tuple[float, float, float]:
+    """Stabilised env steps per second of the batched env on one thread and on ``threads``, and seconds per
+    agent step of :func:`_compiled_env`'s one environment, timed in alternating blocks (``steps`` batch
+    steps; ``N_ENVS * steps / 2`` agent steps of the compiled environment), the fastest block of each: on a
+    shared machine a neighbour's burst lands in one block, not in one configuration's whole measurement."""
     envs = [FlexibleAHVVectorEnv(num_envs=N_ENVS, threads=n) for n in (1, threads)]
     obs = [venv.reset(seed=0)[0] for venv in envs]
-    best = [np.inf, np.inf]
+    compiled = _compiled_env()
+    best = [np.inf, np.inf, np.inf]
+    n_compiled = N_ENVS * steps // 2
     for _ in range(blocks):
         for j, venv in enumerate(envs):
             t0 = time.perf_counter()
             for _ in range(steps):
                 obs[j] = venv.step(stabilising(obs[j], venv.trim_actions))[0]
             best[j] = min(best[j], time.perf_counter() - t0)
+        best[2] = min(best[2], compiled(n_compiled))
     for venv in envs:
         venv.close()
-    return N_ENVS * steps / best[0], N_ENVS * steps / best[1]
+    return N_ENVS * steps / best[0], N_ENVS * steps / best[1], best[2] / n_compiled
 
 
 def _own_kernel(steps: int = 300) -> tuple[float, float]:
@@ -121,6 +129,47 @@ def _own_kernel(steps: int = 300) -> tuple[float, float]:
     kernel_s = (time.perf_counter() - t0) / steps
     venv.close()
     return env_s, kernel_s
+
+
+def _compiled_env():
+    """A timer of one environment flown by :func:`stabilising` inside one compiled call (the single
+    environment's agent step in a compiled loop, the policy compiled too): the same physics steps,
+    observations and rewards as a batched sub-environment's, without the batch. ``timer(n)`` flies ``n``
+    agent steps (a new episode, untimed, when the current one could end) and returns the seconds."""
+    from ahv._jit import kernel
+    from ahv.gym.task import agent_step
+    from ahv.sim.closed_loop import PAUSED
+
+    @kernel(cache=False)
+    def fly(loop_t, steps_per_action, agent_t, trim_action, n):
+        a, a_prev, obs = agent_t[0], agent_t[1], agent_t[4]
+        for _ in range(n):
+            a_prev[0], a_prev[1] = a[0], a[1]
+            a[0] = trim_action[0] + 0.5 * obs[2] + 0.5 * obs[3]  # stabilising(), compiled
+            a[1] = trim_action[1] - 0.2 * obs[0]
+            st, _ = agent_step(*loop_t, steps_per_action, agent_t)
+            if st != PAUSED:
+                return st
+        return PAUSED
+
+    env = FlexibleAHVEnv()
+    left = [0]
+
+    def timer(n: int) -> float:
+        if left[0] < n:
+            env.reset(seed=0)
+            left[0] = int(env.config.episode_s / env.config.agent_step_s) - 1
+        args = env._args  # noqa: SLF001 - agent_step's own arguments, as step() passes them
+        trim = np.asarray(env.trim_action, dtype=np.float64)
+        t0 = time.perf_counter()
+        st = fly(args[:10], args[10], args[11], trim, n)
+        seconds = time.perf_counter() - t0
+        assert st == PAUSED, st  # the episode went on: all n agent steps were flown
+        left[0] -= n
+        return seconds
+
+    timer(1)  # compile
+    return timer
 
 
 def _sync(steps: int = 60) -> float:
@@ -153,13 +202,15 @@ def main() -> dict:
     out: dict = {"num_envs": N_ENVS, "threads": threads}
     out["single_random_steps_per_s"] = round(_single(random=True))
     out["single_stabilised_steps_per_s"] = round(_single(random=False))
-    one, many = _scaling(threads)
+    one, many, compiled_env = _scaling(threads)
     out["batch_env_steps_per_s"] = {"1_thread": round(one), f"{threads}_threads": round(many)}
     out["batch_scaling"] = round(many / one, 2)
     out["batch_random_env_steps_per_s"] = round(_batch(threads, random=True))
     kernel = _kernel_per_physics_step()
     out["kernel_us_per_physics_step"] = round(1e6 * kernel, 3)
     out["batch_over_kernel"] = round((1.0 / one) / (10 * kernel), 3)
+    out["compiled_env_us_per_agent_step"] = round(1e6 * compiled_env, 3)
+    out["batch_over_compiled_env"] = round((1.0 / one) / compiled_env, 3)
     env_s, kernel_s = _own_kernel()
     out["batch_step_ms"], out["batch_kernel_ms"] = round(1e3 * env_s, 3), round(1e3 * kernel_s, 3)
     out["batch_over_own_kernel"] = round(env_s / kernel_s, 3)
@@ -170,6 +221,7 @@ def main() -> dict:
         "single_random_steps_per_s": 10_000,
         "batch_scaling": 1.8,
         "batch_over_own_kernel": 1.15,
+        "batch_over_compiled_env": 1.15,
         "batch_over_sync": 2.5,
     }
     out["load_average"] = round(os.getloadavg()[0], 2)
