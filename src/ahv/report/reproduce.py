@@ -360,6 +360,13 @@ class _Context:
     matched: _Matched | None = None
     tuned_runs: int = 0
 
+    def simulate(self, s: Any, **kwargs: Any) -> Any:
+        """``simulate(s)`` with the report's force model, and its table when ``s`` flies on the table."""
+        from ahv.sim.simulate import simulate
+
+        table = self.table if s.force_source == "table" else None
+        return simulate(s, force_model=self.force_model, table=table, **kwargs)
+
     def checkpoint(self) -> None:
         """A safe point to stop at after Ctrl-C (see :class:`_InterruptGuard`)."""
         self.interrupts.check()
@@ -904,13 +911,11 @@ def _task_beyond(ctx: _Context) -> None:
     from ahv.control.ptsmc import PTSMCConfig
     from ahv.sim.metrics import METRIC_UNITS, compute_metrics
     from ahv.sim.plots import plot_comparison
-    from ahv.sim.simulate import simulate
 
     s = ctx.scenario("fig3-plus")
-    table = ctx.table if s.force_source == "table" else None
     runs = {}
     for label, ctrl in (("paper's controller (ptsmc)", PTSMCConfig()), ("ptsmc_plus", None)):
-        runs[label] = simulate(s, force_model=ctx.force_model, table=table, controller=ctrl)
+        runs[label] = ctx.simulate(s, controller=ctrl)
         ctx.checkpoint()
     ctx.results["fig3-plus"] = runs["ptsmc_plus"]
     png = _save_png(
@@ -937,19 +942,13 @@ def _task_tuned(ctx: _Context) -> None:
     fig3, and unless ``quick`` the fig4 corners and a hold-out of fig4-mc's dispersions)."""
     from ahv.report.tuned import CONTROLLERS, plot_margin_bins, tuned_comparison
     from ahv.sim.plots import plot_comparison
-    from ahv.sim.simulate import simulate
-
-    def run(s: Any) -> Any:
-        return simulate(
-            s, force_model=ctx.force_model, table=ctx.table if s.force_source == "table" else None
-        )
 
     section, fig3, dirs = tuned_comparison(
         ctx.out,
         runs=ctx.tuned_runs,
         quick=ctx.quick,
         scenario=ctx.scenario,
-        simulate_run=run,
+        simulate_run=ctx.simulate,
         force_source=ctx.force_source,
         fig3_paper=ctx.results.get("fig3"),
         fig3_plus=ctx.results.get("fig3-plus"),
