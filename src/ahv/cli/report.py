@@ -125,7 +125,7 @@ def reproduce(
             min=0,
             help="Hold-out runs per controller of the 'tuned' comparison (the paper's gains, ptsmc-robust, "
             "ptsmc_plus on fig4-mc's dispersions; default 50, 0: none, 1000: the ptsmc-robust study's whole "
-            "hold-out, about 10 min on 2 cores). Not run with --quick.",
+            "hold-out, 336 s on 2 cores). Not run with --quick.",
         ),
     ] = None,
     json_out: JsonOption = False,
@@ -137,8 +137,8 @@ def reproduce(
     (the verdict) it runs, clearly labelled and counted apart, the paper-matched plant: Tables 1-2 and Figs.
     3-4 with the calibration chen2020-matched (--calibration: another, or none), and beyond the paper:
     ptsmc_plus on fig3-plus, and the paper's gains, the tuned ptsmc-robust and ptsmc_plus side by side on
-    fig4-corners, a hold-out of fig4-mc and fig3. The full run takes a few minutes once the force tables
-    are cached (a first build adds about half a minute each, once).
+    fig4-corners, a hold-out of fig4-mc and fig3. The full run takes about half a minute once the force
+    tables are cached (a first build adds 12-19 s each, once).
     """
     from ahv.report.reproduce import MATCHED_CALIBRATION
     from ahv.report.reproduce import reproduce as run
