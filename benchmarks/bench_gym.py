@@ -7,8 +7,12 @@ Measured in one run (10-ms agent steps of 1-ms RK4 physics, the default task on 
   ``single_stabilised_steps_per_s``: :func:`stabilising` actions (no episode ends: the short-period mode is
   unstable open loop, so a constant action off the trim leaves the envelope within seconds);
 * ``batch_env_steps_per_s`` with 1 and ``threads`` (default: the cores) threads, 64 environments flown by
-  :func:`stabilising` (the fastest of 12 alternating blocks of 100 steps each), and ``batch_scaling`` their
-  ratio (target >= 1.8 on 2 cores);
+  :func:`stabilising` (the fastest of 40 alternating blocks of 100 steps each), and ``batch_scaling`` their
+  ratio (target >= 1.8 on 2 cores); ``machine_scaling``: the same ratio for a compute-only compiled loop on
+  as many threads, timed in the same alternation (what the machine's cores gave during the run);
+  ``independent_scaling``: the throughput of ``threads`` separate one-thread batched environments of
+  ``64 / threads`` sub-environments each, stepped concurrently by their own Python threads, over the
+  one-thread batch (what this kernel gets from the machine's cores without any hand-off);
   ``batch_random_env_steps_per_s`` with random actions (the autoresets run in Python);
 * ``batch_over_own_kernel``: a batched ``step`` (one thread) over its compiled work alone (``step_rows``
   on the same arrays and actions): what the environment's Python adds -- target <= 1.15;
@@ -31,12 +35,14 @@ from __future__ import annotations
 
 import json
 import os
+import threading
 import time
 
 import gymnasium
 import numpy as np
 
 import ahv.gym  # noqa: F401 - registers the environment
+from ahv._jit import kernel
 from ahv.gym.env import FlexibleAHVEnv
 from ahv.gym.vector import FlexibleAHVVectorEnv
 
@@ -83,26 +89,81 @@ def _batch(threads: int, random: bool, steps: int = 300) -> float:
     return rate
 
 
-def _scaling(threads: int, blocks: int = 12, steps: int = 100) -> tuple[float, float, float]:
+def _scaling(threads: int, blocks: int = 40, steps: int = 100) -> tuple[float, float, float]:
     """Stabilised env steps per second of the batched env on one thread and on ``threads``, and seconds per
     agent step of :func:`_compiled_env`'s one environment, timed in alternating blocks (``steps`` batch
     steps; ``N_ENVS * steps / 2`` agent steps of the compiled environment), the fastest block of each: on a
-    shared machine a neighbour's burst lands in one block, not in one configuration's whole measurement."""
+    shared machine a neighbour's burst lands in one block, not in one configuration's whole measurement.
+    A block's time is that of its ``step`` calls: the NumPy policy between them (~8 us a batch step, the
+    agent's cost, not the environment's; the compiled environment's policy is compiled) is not counted."""
     envs = [FlexibleAHVVectorEnv(num_envs=N_ENVS, threads=n) for n in (1, threads)]
     obs = [venv.reset(seed=0)[0] for venv in envs]
+    parts = [FlexibleAHVVectorEnv(num_envs=N_ENVS // threads, threads=1) for _ in range(threads)]
+    for k, part in enumerate(parts):
+        part.reset(seed=k * (N_ENVS // threads))  # the same sub-environments as the batch's blocks
     compiled = _compiled_env()
-    best = [np.inf, np.inf, np.inf]
+    best = [np.inf] * 6
     n_compiled = N_ENVS * steps // 2
     for _ in range(blocks):
+        best[3] = min(best[3], _machine(1))
+        best[4] = min(best[4], _machine(threads))
+        best[5] = min(best[5], _independent(parts, steps))
         for j, venv in enumerate(envs):
-            t0 = time.perf_counter()
+            elapsed = 0.0
             for _ in range(steps):
-                obs[j] = venv.step(stabilising(obs[j], venv.trim_actions))[0]
-            best[j] = min(best[j], time.perf_counter() - t0)
+                a = stabilising(obs[j], venv.trim_actions)
+                t0 = time.perf_counter()
+                obs[j] = venv.step(a)[0]
+                elapsed += time.perf_counter() - t0
+            best[j] = min(best[j], elapsed)
         best[2] = min(best[2], compiled(n_compiled))
-    for venv in envs:
+    for venv in envs + parts:
         venv.close()
-    return N_ENVS * steps / best[0], N_ENVS * steps / best[1], best[2] / n_compiled
+    machine_scaling = threads * best[3] / best[4]
+    return (N_ENVS * steps / best[0], N_ENVS * steps / best[1], best[2] / n_compiled, machine_scaling,
+            N_ENVS * steps / best[5])  # fmt: skip
+
+
+def _independent(parts: list, steps: int) -> float:
+    """Seconds for ``len(parts)`` separate one-thread batched environments, each stepped by its own Python
+    thread (no shared arrays, no coordination), to fly ``steps`` steps each: the parallelism the same
+    kernel gets from this machine without the batched environment's hand-off."""
+
+    def fly(venv):
+        for _ in range(steps):
+            venv.step(stabilising(venv._task.obs, venv.trim_actions))  # noqa: SLF001
+
+    pool = [threading.Thread(target=fly, args=(p,)) for p in parts[1:]]
+    t0 = time.perf_counter()
+    for t in pool:
+        t.start()
+    fly(parts[0])
+    for t in pool:
+        t.join()
+    return time.perf_counter() - t0
+
+
+@kernel(releases_gil=True, cache=False)
+def _spin(n):
+    x = 1.0
+    for _ in range(n):
+        x = x * 1.000000001 + 1e-12
+    return x
+
+
+def _machine(threads: int, n: int = 10_000_000) -> float:
+    """Seconds for ``threads`` threads to run ``n`` iterations each of a compute-only compiled loop (no
+    memory traffic, the GIL released): what the machine's cores deliver at that moment. On a shared
+    machine a neighbour on the second core shows here as on the batched environment's scaling."""
+    _spin(1)
+    pool = [threading.Thread(target=_spin, args=(n,)) for _ in range(threads - 1)]
+    t0 = time.perf_counter()
+    for t in pool:
+        t.start()
+    _spin(n)
+    for t in pool:
+        t.join()
+    return time.perf_counter() - t0
 
 
 def _own_kernel(steps: int = 300) -> tuple[float, float]:
@@ -112,13 +173,13 @@ def _own_kernel(steps: int = 300) -> tuple[float, float]:
 
     venv = FlexibleAHVVectorEnv(num_envs=N_ENVS, threads=1)
     obs, _ = venv.reset(seed=0)
-    actions = []
-    t0 = time.perf_counter()
+    actions, env_s = [], 0.0
     for _ in range(steps):
         a = stabilising(obs, venv.trim_actions)
         actions.append(a)
+        t0 = time.perf_counter()
         obs = venv.step(a)[0]
-    env_s = (time.perf_counter() - t0) / steps
+        env_s += (time.perf_counter() - t0) / steps
     venv.reset(seed=0)
     task = venv._task  # noqa: SLF001 - the kernel's own arguments, as step() passes them
     args = (*venv._shared, venv._timing, *venv._plain_rows, venv._steps_per_action)  # noqa: SLF001
@@ -147,7 +208,8 @@ def _compiled_env():
             a_prev[0], a_prev[1] = a[0], a[1]
             a[0] = trim_action[0] + 0.5 * obs[2] + 0.5 * obs[3]  # stabilising(), compiled
             a[1] = trim_action[1] - 0.2 * obs[0]
-            st, _ = agent_step(*loop_t, steps_per_action, agent_t)
+            p, d, c, cm, ap, dist, run, state, scratch, out = loop_t  # agent_step is inlined: no *args
+            st, _ = agent_step(p, d, c, cm, ap, dist, run, state, scratch, out, steps_per_action, agent_t)
             if st != PAUSED:
                 return st
         return PAUSED
@@ -202,9 +264,11 @@ def main() -> dict:
     out: dict = {"num_envs": N_ENVS, "threads": threads}
     out["single_random_steps_per_s"] = round(_single(random=True))
     out["single_stabilised_steps_per_s"] = round(_single(random=False))
-    one, many, compiled_env = _scaling(threads)
+    one, many, compiled_env, machine_scaling, independent = _scaling(threads)
     out["batch_env_steps_per_s"] = {"1_thread": round(one), f"{threads}_threads": round(many)}
     out["batch_scaling"] = round(many / one, 2)
+    out["machine_scaling"] = round(machine_scaling, 2)
+    out["independent_scaling"] = round(independent / one, 2)
     out["batch_random_env_steps_per_s"] = round(_batch(threads, random=True))
     kernel = _kernel_per_physics_step()
     out["kernel_us_per_physics_step"] = round(1e6 * kernel, 3)

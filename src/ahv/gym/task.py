@@ -322,7 +322,7 @@ class AgentArrays(NamedTuple):
     terms: np.ndarray
 
 
-@kernel
+@kernel(inline=True)
 def agent_step(plant_t, design_t, ctrl_t, cmds_t, ap, dist, run_t, state_t, scratch_t, out, steps_per_action,
                agent_t):  # fmt: skip
     """One agent step of one environment: the action (``agent.a``) to actuator commands held for
@@ -331,6 +331,11 @@ def agent_step(plant_t, design_t, ctrl_t, cmds_t, ap, dist, run_t, state_t, scra
     (:meth:`ahv.sim.engine.ClosedLoop.bundles`) and ``agent_t`` an :class:`AgentArrays`, all as plain tuples
     (:func:`ahv._jit.plain`: the kernel is entered at every step). Returns (the loop's status, the reward);
     the single and the batched environment both step through it.
+
+    Inlined into its callers' numba IR (``inline=True``; it has the default flags, as its callers): its
+    bundles arrive as some 400 scalar arguments, and in :func:`ahv.gym.vector.step_rows`, where it is called
+    once per row, passing them cost 7-8 % of a batched step (measured against the LLVM-level call,
+    alternating, 2026-12-25; the results are the same bits).
     """
     ctrl, run, state, agent = (
         ControllerArrays(*ctrl_t),
