@@ -359,6 +359,9 @@ class _Context:
     interrupts: _InterruptGuard = field(default_factory=_InterruptGuard)
     matched: _Matched | None = None
     tuned_runs: int = 0
+    tuned_background: Any = None
+    """The tuned comparison's campaigns flying in a child process (:class:`ahv.report.tuned.Background`),
+    started by :meth:`start_tuned` once the force table exists."""
 
     def simulate(self, s: Any, **kwargs: Any) -> Any:
         """``simulate(s)`` with the report's force model, and its table when ``s`` flies on the table."""
@@ -370,6 +373,15 @@ class _Context:
     def checkpoint(self) -> None:
         """A safe point to stop at after Ctrl-C (see :class:`_InterruptGuard`)."""
         self.interrupts.check()
+
+    def start_tuned(self) -> None:
+        """Start the tuned comparison's campaigns in the background (they fly on the core the next parts
+        leave idle; :class:`ahv.report.tuned.Background`); a no-op in quick mode or once started."""
+        if self.quick or self.tuned_background is not None:
+            return
+        from ahv.report.tuned import Background
+
+        self.tuned_background = Background(self.out, self.tuned_runs, self.force_source)
 
     def scenario(self, name: str):
         from ahv.sim.scenario import load_scenario
@@ -953,6 +965,7 @@ def _task_tuned(ctx: _Context) -> None:
         fig3_paper=ctx.results.get("fig3"),
         fig3_plus=ctx.results.get("fig3-plus"),
         checkpoint=ctx.checkpoint,
+        background=ctx.tuned_background,
     )
     for d in dirs.values():
         ctx.add_file(d / "campaign.nc")
@@ -1216,9 +1229,13 @@ def reproduce(
     tasks = {t["name"]: t for t in summary["tasks"]}
     _write(ctx)
     reporter.begin([(n, TASK_TITLES[n]) for n in names])
+    # the tuned campaigns start once the force table exists (before the first task if none is built)
+    start_tuned_after = None if "tuned" not in names else "force_table" if "force_table" in names else ""
     t0 = time.perf_counter()
     try:
         with ctx.interrupts:
+            if start_tuned_after == "":
+                ctx.start_tuned()
             for name in names:
                 ctx.checkpoint()
                 task = tasks[name]
@@ -1249,6 +1266,8 @@ def reproduce(
                     task |= {"status": "done", "seconds": time.perf_counter() - t0}
                 _write(ctx)
                 reporter.finish(name, task["status"], task["seconds"], task["error"] or "")
+                if name == start_tuned_after:
+                    ctx.start_tuned()
             summary["complete"] = all(t["status"] == "done" for t in summary["tasks"])
     except KeyboardInterrupt:
         summary["interrupted"] = True
@@ -1260,6 +1279,8 @@ def reproduce(
                 t["status"] = "not run"
         raise
     finally:
+        if ctx.tuned_background is not None:
+            ctx.tuned_background.close()
         summary["finished_utc"] = _now()
         try:
             _write_report(ctx)

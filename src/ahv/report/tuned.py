@@ -26,7 +26,16 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CONTROLLERS", "HOLDOUT_RUNS", "MARGIN_EDGES", "plot_margin_bins", "tuned_comparison"]
+__all__ = [
+    "CONTROLLERS",
+    "HOLDOUT_RUNS",
+    "MARGIN_EDGES",
+    "Background",
+    "campaign_dirs",
+    "fly_campaigns",
+    "plot_margin_bins",
+    "tuned_comparison",
+]
 
 CONTROLLERS = {
     "paper": "paper's gains (Tables 3-4)",
@@ -156,6 +165,97 @@ def plot_margin_bins(rows: list[dict[str, Any]], labels: dict[str, str], path: P
     return save_figure(fig, path)
 
 
+def campaign_dirs(out: Path, runs: int) -> dict[str, Path]:
+    """``"<controller key>/<corners|holdout>"`` -> the campaign's directory under ``out/campaigns/tuned``
+    (no hold-out when ``runs`` is 0)."""
+    parts = ("corners", "holdout") if runs > 0 else ("corners",)
+    return {
+        f"{k}/{part}": out / "campaigns" / "tuned" / f"{k}-{_CAMPAIGNS[k][which]}"
+        for which, part in enumerate(parts)
+        for k in CONTROLLERS
+    }
+
+
+def fly_campaigns(
+    out: Path, runs: int, force_source: str | None, checkpoint: Callable[[], None] = lambda: None
+) -> None:
+    """Fly the comparison's campaigns (:func:`campaign_dirs`: the corners, then ``runs`` hold-out runs, per
+    controller) on one process pool, each into its directory (replaced)."""
+    from ahv.campaign.runner import run_campaign
+    from ahv.sim.scenario import load_controller
+    from ahv.tune.spec import load_spec
+
+    robust = load_controller("ptsmc-robust")
+    seed = load_spec("ptsmc-robust").holdout.seed
+    pool = _shared_pool()
+    try:
+        for key, where in campaign_dirs(out, runs).items():
+            k, part = key.split("/")
+            which = 0 if part == "corners" else 1
+            camp = _campaign(k, which, robust, force_source)
+            shutil.rmtree(where, ignore_errors=True)  # a report re-run into its directory starts afresh
+            n, s = (None, None) if part == "corners" else (runs, seed)
+            run_campaign(camp, where, runs=n, seed=s, executor=pool, plots=False)
+            checkpoint()
+    finally:
+        pool.shutdown()
+
+
+class Background:
+    """:func:`fly_campaigns` in a child process, so that its runs use the core the report's other parts
+    leave idle (they are mostly one-core work: compiling, single simulations, plots).
+
+    Why: the campaigns are the report's largest part (174 runs by default; ~20-30 s on 2 cores warm), and
+    from an empty numba cache the parts before them compile on one core for about a minute. Started once
+    the force table exists (the workers map it), the child flies while the report goes on; the report
+    waits for it where the comparison is written. A child process, not a thread: the campaign store and
+    the report's result files are written by separate HDF5 libraries, and a failure or Ctrl-C stays
+    contained (the child is stopped with the report). Its output goes to ``campaigns/tuned/log.txt``.
+    """
+
+    def __init__(self, out: Path, runs: int, force_source: str | None) -> None:
+        import subprocess
+        import sys
+
+        root = out / "campaigns" / "tuned"
+        root.mkdir(parents=True, exist_ok=True)
+        self.log_path = root / "log.txt"
+        code = (
+            "import sys; from pathlib import Path; from ahv.report.tuned import fly_campaigns; "
+            "fly_campaigns(Path(sys.argv[1]), int(sys.argv[2]), sys.argv[3] or None)"
+        )
+        with open(self.log_path, "w") as log:
+            self._proc = subprocess.Popen(
+                [sys.executable, "-c", code, str(out), str(runs), force_source or ""],
+                stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+            )  # fmt: skip
+
+    def wait(self, checkpoint: Callable[[], None] = lambda: None) -> None:
+        """Wait for the child (``checkpoint`` every 0.2 s: Ctrl-C stops the report there); raises
+        ``RuntimeError`` with the last line of its log if it failed."""
+        import subprocess
+
+        while True:
+            try:
+                rc = self._proc.wait(timeout=0.2)
+                break
+            except subprocess.TimeoutExpired:
+                checkpoint()
+        if rc != 0:
+            lines = [ln for ln in self.log_path.read_text(errors="replace").splitlines() if ln.strip()]
+            last = lines[-1] if lines else f"exit code {rc}"
+            raise RuntimeError(f"the tuned comparison's campaigns failed ({self.log_path}): {last}")
+
+    def close(self) -> None:
+        """Stop the child if it still runs (the report was interrupted or failed before waiting)."""
+        if self._proc.poll() is None:
+            self._proc.terminate()
+            try:
+                self._proc.wait(timeout=10)
+            except Exception:  # noqa: BLE001 - a child that ignores SIGTERM is killed
+                self._proc.kill()
+
+
 def tuned_comparison(
     out: Path,
     *,
@@ -167,6 +267,7 @@ def tuned_comparison(
     fig3_paper: Any = None,
     fig3_plus: Any = None,
     checkpoint: Callable[[], None] = lambda: None,
+    background: Background | None = None,
 ) -> tuple[dict[str, Any], dict[str, Any], dict[str, Path]]:
     """Run the comparison; return the summary section, the fig3 runs by column key and the campaign dirs.
 
@@ -188,8 +289,10 @@ def tuned_comparison(
         fig3 and fig3-plus's ptsmc_plus run if the report already has them (not re-run).
     checkpoint : callable
         The report's safe point for Ctrl-C.
+    background : Background, optional
+        The campaigns already flying in a child process (:class:`Background`, the same arguments); None:
+        they are flown here.
     """
-    from ahv.campaign.runner import run_campaign
     from ahv.sim.metrics import METRIC_UNITS, compute_metrics
     from ahv.sim.scenario import load_controller
     from ahv.tune.spec import load_spec
@@ -224,27 +327,16 @@ def tuned_comparison(
         }
         for name, fmt in _FIG3_METRICS
     ]
-    dirs: dict[str, Path] = {}
     if quick:
         section |= {"corner_rows": None, "holdout_rows": None, "margin_rows": None}
-        return section, fig3, dirs
+        return section, fig3, {}
     # the corners and the hold-out, one campaign each per controller
-    data = {}
-    pool = _shared_pool()
-    try:
-        for which, part, n, s in ((0, "corners", None, None), (1, "holdout", runs, seed)):
-            if part == "holdout" and runs <= 0:
-                continue
-            for k in keys:
-                camp = _campaign(k, which, robust, force_source)
-                where = out / "campaigns" / "tuned" / f"{k}-{_CAMPAIGNS[k][which]}"
-                shutil.rmtree(where, ignore_errors=True)  # a report re-run into its directory starts afresh
-                run_campaign(camp, where, runs=n, seed=s, executor=pool, plots=False)
-                dirs[f"{k}/{part}"] = where
-                data[(k, part)] = _read(where)
-                checkpoint()
-    finally:
-        pool.shutdown()
+    if background is not None:
+        background.wait(checkpoint)
+    else:
+        fly_campaigns(out, runs, force_source, checkpoint)
+    dirs = campaign_dirs(out, runs)
+    data = {tuple(key.split("/")): _read(where) for key, where in dirs.items()}
     for (k, part), d in data.items():  # the same plants for every controller (same dispersions, same seed)
         ref = data[("paper", part)]
         if not all(np.array_equal(d[f], ref[f]) for f in ("thrust", "drag", "moment")):
