@@ -395,3 +395,17 @@ def test_tuned_comparison_flies_the_same_plants_and_the_corners_the_verdict_test
         assert page.cells.get(where) == cell_text(parent, key), where
         shown += 1
     assert shown > 60
+
+
+def test_tuned_background_failure_names_its_log_and_close_stops_a_running_child(tmp_path):
+    """The tuned campaigns' child process (ahv.report.tuned.Background): a failing child raises in the
+    report with the last line of its log (kept on disk); ``close()`` stops a child still flying."""
+    from ahv.report.tuned import Background
+
+    bad = Background(tmp_path / "bad", 0, "nonsense")  # not a force source: the overrides refuse it
+    with pytest.raises(RuntimeError, match=r"campaigns failed .*log\.txt\): .*nonsense"):
+        bad.wait()
+    assert "nonsense" in bad.log_path.read_text()
+    running = Background(tmp_path / "run", 1000, None)
+    running.close()
+    assert running._proc.poll() is not None  # noqa: SLF001 - the child is gone
