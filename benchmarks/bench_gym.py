@@ -28,7 +28,7 @@ Measured in one run (10-ms agent steps of 1-ms RK4 physics, the default task on 
 
 Prints one JSON line.
 
-    .venv/bin/python benchmarks/bench_gym.py      # ~1 min
+    .venv/bin/python benchmarks/bench_gym.py      # ~30 s
 """
 
 from __future__ import annotations
