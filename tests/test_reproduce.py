@@ -408,4 +408,4 @@ def test_tuned_background_failure_names_its_log_and_close_stops_a_running_child(
     assert "nonsense" in bad.log_path.read_text()
     running = Background(tmp_path / "run", 1000, None)
     running.close()
-    assert running._proc.poll() is not None  # noqa: SLF001 - the child is gone
+    assert not running.child.running

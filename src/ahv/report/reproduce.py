@@ -360,6 +360,9 @@ class _Context:
     matched: _Matched | None = None
     tuned_runs: int = 0
     tuned_background: Any = None
+    table_builds: Any = None
+    """The force tables not cached yet, building in a child process (:class:`ahv.report.background
+    .TableBuilds`) while the first parts run."""
     """The tuned comparison's campaigns flying in a child process (:class:`ahv.report.tuned.Background`),
     started by :meth:`start_tuned` once the force table exists."""
 
@@ -698,6 +701,8 @@ def _task_envelope(ctx: _Context) -> None:
 
 
 def _task_force_table(ctx: _Context) -> None:
+    if ctx.table_builds is not None:
+        ctx.table_builds.wait("force_table", ctx.checkpoint)
     ctx.table, ctx.summary["provenance"]["force_table"] = _force_table(ctx.force_model)
 
 
@@ -889,6 +894,8 @@ def _task_matched_table2(ctx: _Context) -> None:
 
 def _task_matched_force_table(ctx: _Context) -> None:
     assert ctx.matched is not None
+    if ctx.table_builds is not None:
+        ctx.table_builds.wait("matched_force_table", ctx.checkpoint)
     ctx.matched.table, ctx.matched.section["force_table"] = _force_table(ctx.matched.force_model)
 
 
@@ -1045,6 +1052,23 @@ def _write_report(ctx: _Context) -> None:
 
     _write(ctx)
     write_text_atomic(ctx.out / "report.html", render_report(ctx.summary, ctx.out))
+
+
+def _start_table_builds(ctx: _Context, names: list[str], calibration: str | None) -> None:
+    """Build the force tables the run needs and the cache lacks in a child process, the first-principles
+    plant's first (:class:`ahv.report.background.TableBuilds`): from an empty cache they are ~24 s each on
+    2 cores, and the parts before them (Table 1's trims, the envelope, fig3's compilation) leave a core
+    idle."""
+    from ahv.report.background import TableBuilds
+
+    plants = {}
+    if "force_table" in names:
+        plants["force_table"] = (ctx.force_model, "-")
+    if "matched_force_table" in names and ctx.matched is not None and calibration is not None:
+        plants["matched_force_table"] = (ctx.matched.force_model, str(calibration))
+    if plants:
+        builds = TableBuilds(plants, ctx.out / "logs" / "force-tables.txt")
+        ctx.table_builds = builds if builds.child is not None else None
 
 
 def _matched_calibration(calibration: str | None) -> Any:
@@ -1238,6 +1262,7 @@ def reproduce(
     t0 = time.perf_counter()
     try:
         with ctx.interrupts:
+            _start_table_builds(ctx, names, calibration)
             if start_tuned_after == "":
                 ctx.start_tuned()
             for name in names:
@@ -1283,8 +1308,9 @@ def reproduce(
                 t["status"] = "not run"
         raise
     finally:
-        if ctx.tuned_background is not None:
-            ctx.tuned_background.close()
+        for child in (ctx.tuned_background, ctx.table_builds):
+            if child is not None:
+                child.close()
         summary["finished_utc"] = _now()
         try:
             _write_report(ctx)

@@ -202,58 +202,36 @@ def fly_campaigns(
 
 
 class Background:
-    """:func:`fly_campaigns` in a child process, so that its runs use the core the report's other parts
-    leave idle (they are mostly one-core work: compiling, single simulations, plots).
+    """:func:`fly_campaigns` in a child process (:class:`ahv.report.background.Child`), so that its runs use
+    the core the report's other parts leave idle; its output goes to ``campaigns/tuned/log.txt``.
 
-    Why: the campaigns are the report's largest part (174 runs by default; ~20-30 s on 2 cores warm), and
-    from an empty numba cache the parts before them compile on one core for about a minute. Started once
-    the force table exists (the workers map it), the child flies while the report goes on; the report
-    waits for it where the comparison is written. A child process, not a thread: the campaign store and
-    the report's result files are written by separate HDF5 libraries, and a failure or Ctrl-C stays
-    contained (the child is stopped with the report). Its output goes to ``campaigns/tuned/log.txt``.
+    Why: the campaigns are the report's largest part (174 runs by default; ~20-30 s on 2 cores warm) and
+    need nothing from the others but the force table (their workers map it); the report waits for them
+    where the comparison is written.
     """
 
     def __init__(self, out: Path, runs: int, force_source: str | None) -> None:
-        import subprocess
-        import sys
+        from ahv.report.background import Child
 
-        root = out / "campaigns" / "tuned"
-        root.mkdir(parents=True, exist_ok=True)
-        self.log_path = root / "log.txt"
         code = (
             "import sys; from pathlib import Path; from ahv.report.tuned import fly_campaigns; "
             "fly_campaigns(Path(sys.argv[1]), int(sys.argv[2]), sys.argv[3] or None)"
         )
-        with open(self.log_path, "w") as log:
-            self._proc = subprocess.Popen(
-                [sys.executable, "-c", code, str(out), str(runs), force_source or ""],
-                stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-            )  # fmt: skip
+        self.child = Child(
+            code, [str(out), str(runs), force_source or ""], out / "campaigns" / "tuned" / "log.txt"
+        )
+        self.log_path = self.child.log_path
 
     def wait(self, checkpoint: Callable[[], None] = lambda: None) -> None:
-        """Wait for the child (``checkpoint`` every 0.2 s: Ctrl-C stops the report there); raises
-        ``RuntimeError`` with the last line of its log if it failed."""
-        import subprocess
-
-        while True:
-            try:
-                rc = self._proc.wait(timeout=0.2)
-                break
-            except subprocess.TimeoutExpired:
-                checkpoint()
-        if rc != 0:
-            lines = [ln for ln in self.log_path.read_text(errors="replace").splitlines() if ln.strip()]
-            last = lines[-1] if lines else f"exit code {rc}"
-            raise RuntimeError(f"the tuned comparison's campaigns failed ({self.log_path}): {last}")
+        """Wait for the child; raises ``RuntimeError`` with the last line of its log if it failed."""
+        if self.child.wait(checkpoint) != 0:
+            raise RuntimeError(
+                f"the tuned comparison's campaigns failed ({self.log_path}): {self.child.last_line()}"
+            )
 
     def close(self) -> None:
         """Stop the child if it still runs (the report was interrupted or failed before waiting)."""
-        if self._proc.poll() is None:
-            self._proc.terminate()
-            try:
-                self._proc.wait(timeout=10)
-            except Exception:  # noqa: BLE001 - a child that ignores SIGTERM is killed
-                self._proc.kill()
+        self.child.close()
 
 
 def tuned_comparison(

@@ -128,7 +128,7 @@ never applied unless asked for.
 
 from ahv.forces.model import choking_limit_kernel
 from ahv.table.build import build_table
-from ahv.table.cache import TableCacheWarning, cached_table, table_cache_key
+from ahv.table.cache import TableCacheWarning, cached_table, table_cache_key, table_cache_path
 from ahv.table.forcetable import CHOKE_AXES, DEFAULT_SOURCE, SCHEMA_VERSION, ForceTable
 from ahv.table.grid import (
     AXIS_NAMES,
@@ -189,5 +189,6 @@ __all__ = [
     "new_corner_cache",
     "new_design_cache",
     "table_cache_key",
+    "table_cache_path",
     "table_lookup_kernel",
 ]

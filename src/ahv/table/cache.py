@@ -40,14 +40,17 @@ def table_cache_key(model: ForceModel, grid: str | TableGrid = "default") -> str
 
 
 def _cache_dir(cache_dir: str | os.PathLike[str] | None) -> Path:
-    if cache_dir is not None:
-        return Path(cache_dir)
-    env = os.environ.get("AHV_CACHE_DIR")
-    if env:
-        return Path(env)
-    import platformdirs
+    from ahv._numba_cache import cache_base
 
-    return Path(platformdirs.user_cache_dir("ahv"))
+    return Path(cache_dir) if cache_dir is not None else cache_base()
+
+
+def table_cache_path(
+    model: ForceModel, grid: str | TableGrid = "default", cache_dir: str | os.PathLike[str] | None = None
+) -> Path:
+    """The file :func:`cached_table` reads or writes for ``model`` over ``grid`` (it may not exist yet)."""
+    grid = resolve_grid(grid)
+    return _cache_dir(cache_dir) / f"force_table_{table_cache_key(model, grid)[:32]}.nc"
 
 
 def cached_table(
@@ -81,7 +84,7 @@ def cached_table(
     """
     grid = resolve_grid(grid)
     key = table_cache_key(model, grid)
-    path = _cache_dir(cache_dir) / f"force_table_{key[:32]}.nc"
+    path = table_cache_path(model, grid, cache_dir)
     opened = _OPENED.get((str(path), key))
     if opened is not None and opened[0] == _file_state(path):  # opened before, the file untouched since
         return opened[1]
