@@ -409,3 +409,27 @@ def test_tuned_background_failure_names_its_log_and_close_stops_a_running_child(
     running = Background(tmp_path / "run", 1000, None)
     running.close()
     assert not running.child.running
+
+
+def test_background_child_wait_returns_when_its_file_appears_and_table_builds_skip_cached_tables(tmp_path):
+    """ahv.report.background: the report waits for a table until its file exists, not for the child's end
+    (it may go on to build the next table); a plant whose table is cached starts no child."""
+    from ahv.forces.model import ForceModel
+    from ahv.report.background import Child, TableBuilds
+    from ahv.table import cached_table
+
+    target = tmp_path / "table.nc"
+    code = (
+        "import pathlib, sys, time; time.sleep(0.3); pathlib.Path(sys.argv[1]).write_text('x'); "
+        "time.sleep(60)"
+    )
+    child = Child(code, [str(target)], tmp_path / "log.txt")
+    t0 = time.monotonic()
+    try:
+        assert child.wait(until=target.exists) is None and target.exists()  # returned while still running
+        assert time.monotonic() - t0 < 30
+    finally:
+        child.close()
+    assert not child.running
+    cached_table(ForceModel(), progress=False)  # the default table, cached (built once per machine)
+    assert TableBuilds({"force_table": (ForceModel(), "-")}, tmp_path / "builds.txt").child is None
