@@ -12,10 +12,16 @@ machine, ``ahv table build``):
   alternately (ABBA: the machine's speed drifts over seconds): ``worst_over_kernel``, the largest ratio of
   a call without the table to its neighbour with it (target: within 10 %), and their median.
 
+* with ``--from-nothing`` instead, ``from_nothing_s``: the README's main job as a new user meets it, ``python3
+  dev.py run`` in a fresh clone of this repository's HEAD (no ``.venv``; ``AHV_CACHE_DIR`` an empty
+  directory: no numba cache, no force tables), with ``install_s`` (until the first task starts) and
+  ``reproduce_s`` (the report's own ``seconds``) -- the issue's target: <= 120 s on 2 cores.
+
 Prints one JSON line.
 
-    .venv/bin/python benchmarks/bench_first_run.py            # ~1 min
-    .venv/bin/python benchmarks/bench_first_run.py --no-cold  # the warm numbers only
+    .venv/bin/python benchmarks/bench_first_run.py                 # ~1 min
+    .venv/bin/python benchmarks/bench_first_run.py --no-cold       # the warm numbers only
+    .venv/bin/python benchmarks/bench_first_run.py --from-nothing  # ~2 min, needs git and the network
 """
 
 from __future__ import annotations
@@ -81,5 +87,34 @@ def main(cold: bool = True) -> dict:
     return out
 
 
+def from_nothing() -> dict:
+    """``python3 dev.py run`` in a fresh clone with empty caches (module docstring)."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    with tempfile.TemporaryDirectory(prefix="ahv-from-nothing-") as tmp:
+        clone, cache = os.path.join(tmp, "ahv"), os.path.join(tmp, "cache")
+        subprocess.run(["git", "clone", "-q", root, clone], check=True)
+        env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "VIRTUAL_ENV")}
+        env["AHV_CACHE_DIR"] = cache
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(["python3", "dev.py", "run"], cwd=clone, env=env, text=True,
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT)  # fmt: skip
+        install_s = None
+        for line in proc.stdout:
+            if install_s is None and "ahv reproduce:" in line:
+                install_s = time.perf_counter() - t0
+        if proc.wait() != 0:
+            raise SystemExit(f"dev.py run failed with exit code {proc.returncode}")
+        total = time.perf_counter() - t0
+        with open(os.path.join(clone, "reproduction", "summary.json"), encoding="utf-8") as fh:
+            summary = json.load(fh)
+    tasks = {t["name"]: round(t["seconds"], 1) for t in summary["tasks"]}
+    return {"from_nothing_s": round(total, 1), "install_s": round(install_s or 0.0, 1),
+            "reproduce_s": round(sum(tasks.values()), 1), "tasks_s": tasks, "target_s": 120.0,
+            "load_average": round(os.getloadavg()[0], 2)}  # fmt: skip
+
+
 if __name__ == "__main__":
-    main(cold="--no-cold" not in sys.argv[1:])
+    if "--from-nothing" in sys.argv[1:]:
+        print(json.dumps(from_nothing()))
+    else:
+        main(cold="--no-cold" not in sys.argv[1:])
