@@ -1253,11 +1253,12 @@ def reproduce(
     tasks = {t["name"]: t for t in summary["tasks"]}
     _write(ctx)
     reporter.begin([(n, TASK_TITLES[n]) for n in names])
-    # The tuned campaigns start once the force table exists (else at once): their child compiles
-    # ptsmc_plus's kernels while this process compiles fig3's, then its pool's workers load them.
+    # The tuned campaigns start once fig3 has compiled the closed loop on the table (else once the table
+    # exists; else at once). Started with the table, from an empty numba cache, the child's compiling
+    # slowed fig3's (on the critical path; the matched table builds then too): fig3 32-40 -> 52 s.
     start_tuned_after = None
     if "tuned" in names:
-        start_tuned_after = "force_table" if "force_table" in names else ""
+        start_tuned_after = next((n for n in ("fig3", "force_table") if n in names), "")
     t0 = time.perf_counter()
     try:
         with ctx.interrupts:

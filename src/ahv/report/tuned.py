@@ -188,8 +188,8 @@ def fly_campaigns(
 
     ``warm``: first fly 0.1 s of ``ptsmc_plus``'s and the paper's campaign scenarios here, so that from an
     empty numba cache their kernels are compiled once, in this process, and the pool's workers load them
-    (otherwise every worker compiles the same kernels at the same time). :class:`Background` sets it: it
-    starts while the report compiles fig3, and compiles ``ptsmc_plus`` meanwhile on the other core."""
+    (otherwise every worker compiles the same kernels at the same time, leaving no core to the report's
+    other parts). :class:`Background` sets it."""
     from ahv.campaign.runner import run_campaign
     from ahv.sim.scenario import load_controller
     from ahv.tune.spec import load_spec
