@@ -177,31 +177,16 @@ def campaign_dirs(out: Path, runs: int) -> dict[str, Path]:
 
 
 def fly_campaigns(
-    out: Path,
-    runs: int,
-    force_source: str | None,
-    checkpoint: Callable[[], None] = lambda: None,
-    warm: bool = False,
+    out: Path, runs: int, force_source: str | None, checkpoint: Callable[[], None] = lambda: None
 ) -> None:
     """Fly the comparison's campaigns (:func:`campaign_dirs`: the corners, then ``runs`` hold-out runs, per
-    controller) on one process pool, each into its directory (replaced).
-
-    ``warm``: first fly 0.1 s of ``ptsmc_plus``'s and the paper's campaign scenarios here, so that from an
-    empty numba cache their kernels are compiled once, in this process, and the pool's workers load them
-    (otherwise every worker compiles the same kernels at the same time, leaving no core to the report's
-    other parts). :class:`Background` sets it."""
+    controller) on one process pool, each into its directory (replaced)."""
     from ahv.campaign.runner import run_campaign
     from ahv.sim.scenario import load_controller
     from ahv.tune.spec import load_spec
 
     robust = load_controller("ptsmc-robust")
     seed = load_spec("ptsmc-robust").holdout.seed
-    if warm:
-        from ahv.sim.simulate import simulate
-
-        for k in ("plus", "paper"):  # ptsmc-robust flies the paper's kernels with other gains
-            s = _campaign(k, 1, robust, force_source).base_scenario()
-            simulate(s.model_copy(update={"duration_s": 0.1, "save_rate_hz": 10.0}))
     pool = _shared_pool()
     try:
         for key, where in campaign_dirs(out, runs).items():
@@ -230,7 +215,7 @@ class Background:
 
         code = (
             "import sys; from pathlib import Path; from ahv.report.tuned import fly_campaigns; "
-            "fly_campaigns(Path(sys.argv[1]), int(sys.argv[2]), sys.argv[3] or None, warm=True)"
+            "fly_campaigns(Path(sys.argv[1]), int(sys.argv[2]), sys.argv[3] or None)"
         )
         self.child = Child(
             code, [str(out), str(runs), force_source or ""], out / "campaigns" / "tuned" / "log.txt"
