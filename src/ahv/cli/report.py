@@ -137,8 +137,9 @@ def reproduce(
     (the verdict) it runs, clearly labelled and counted apart, the paper-matched plant: Tables 1-2 and Figs.
     3-4 with the calibration chen2020-matched (--calibration: another, or none), and beyond the paper:
     ptsmc_plus on fig3-plus, and the paper's gains, the tuned ptsmc-robust and ptsmc_plus side by side on
-    fig4-corners, a hold-out of fig4-mc and fig3. The full run takes about half a minute once the force
-    tables are cached (a first build adds 12-19 s each, once).
+    fig4-corners, a hold-out of fig4-mc and fig3. The full run takes about 40 s on 2 cores once the force
+    tables are cached (a first build adds ~24 s each, once, in a background process); the tuned
+    comparison's campaigns fly in a background process too (log in OUT/campaigns/tuned/log.txt).
     """
     from ahv.report.reproduce import MATCHED_CALIBRATION
     from ahv.report.reproduce import reproduce as run
