@@ -360,11 +360,11 @@ class _Context:
     matched: _Matched | None = None
     tuned_runs: int = 0
     tuned_background: Any = None
+    """The tuned comparison's campaigns flying in a child process (:class:`ahv.report.tuned.Background`),
+    started by :meth:`start_tuned` (after fig3)."""
     table_builds: Any = None
     """The force tables not cached yet, building in a child process (:class:`ahv.report.background
     .TableBuilds`) while the first parts run."""
-    """The tuned comparison's campaigns flying in a child process (:class:`ahv.report.tuned.Background`),
-    started by :meth:`start_tuned` once the force table exists."""
 
     def simulate(self, s: Any, **kwargs: Any) -> Any:
         """``simulate(s)`` with the report's force model, and its table when ``s`` flies on the table."""
@@ -378,8 +378,9 @@ class _Context:
         self.interrupts.check()
 
     def start_tuned(self) -> None:
-        """Start the tuned comparison's campaigns in the background (they fly on the core the next parts
-        leave idle; :class:`ahv.report.tuned.Background`); a no-op in quick mode or once started."""
+        """Start the tuned comparison's campaigns in the background (they fly on the core the report's
+        next parts leave idle; :class:`ahv.report.tuned.Background`); a no-op in quick mode or once
+        started."""
         if self.quick or self.tuned_background is not None:
             return
         from ahv.report.tuned import Background
