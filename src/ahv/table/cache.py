@@ -49,8 +49,11 @@ def table_cache_path(
     model: ForceModel, grid: str | TableGrid = "default", cache_dir: str | os.PathLike[str] | None = None
 ) -> Path:
     """The file :func:`cached_table` reads or writes for ``model`` over ``grid`` (it may not exist yet)."""
-    grid = resolve_grid(grid)
-    return _cache_dir(cache_dir) / f"force_table_{table_cache_key(model, grid)[:32]}.nc"
+    return _table_path(table_cache_key(model, resolve_grid(grid)), cache_dir)
+
+
+def _table_path(key: str, cache_dir: str | os.PathLike[str] | None) -> Path:
+    return _cache_dir(cache_dir) / f"force_table_{key[:32]}.nc"
 
 
 def cached_table(
@@ -84,7 +87,7 @@ def cached_table(
     """
     grid = resolve_grid(grid)
     key = table_cache_key(model, grid)
-    path = table_cache_path(model, grid, cache_dir)
+    path = _table_path(key, cache_dir)
     opened = _OPENED.get((str(path), key))
     if opened is not None and opened[0] == _file_state(path):  # opened before, the file untouched since
         return opened[1]
