@@ -1065,7 +1065,7 @@ def _start_table_builds(ctx: _Context, names: list[str], calibration: str | None
     plants = {}
     if "force_table" in names:
         plants["force_table"] = (ctx.force_model, "-")
-    if "matched_force_table" in names and ctx.matched is not None and calibration is not None:
+    if "matched_force_table" in names and ctx.matched is not None:  # set only with a calibration
         plants["matched_force_table"] = (ctx.matched.force_model, str(calibration))
     if plants:
         builds = TableBuilds(plants, ctx.out / "logs" / "force-tables.txt")

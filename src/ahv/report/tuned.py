@@ -165,12 +165,12 @@ def plot_margin_bins(rows: list[dict[str, Any]], labels: dict[str, str], path: P
     return save_figure(fig, path)
 
 
-def campaign_dirs(out: Path, runs: int) -> dict[str, Path]:
-    """``"<controller key>/<corners|holdout>"`` -> the campaign's directory under ``out/campaigns/tuned``
-    (no hold-out when ``runs`` is 0)."""
+def campaign_dirs(out: Path, runs: int) -> dict[tuple[str, str], Path]:
+    """(controller key, ``"corners"`` or ``"holdout"``) -> the campaign's directory under
+    ``out/campaigns/tuned`` (no hold-out when ``runs`` is 0)."""
     parts = ("corners", "holdout") if runs > 0 else ("corners",)
     return {
-        f"{k}/{part}": out / "campaigns" / "tuned" / f"{k}-{_CAMPAIGNS[k][which]}"
+        (k, part): out / "campaigns" / "tuned" / f"{k}-{_CAMPAIGNS[k][which]}"
         for which, part in enumerate(parts)
         for k in CONTROLLERS
     }
@@ -189,8 +189,7 @@ def fly_campaigns(
     seed = load_spec("ptsmc-robust").holdout.seed
     pool = _shared_pool()
     try:
-        for key, where in campaign_dirs(out, runs).items():
-            k, part = key.split("/")
+        for (k, part), where in campaign_dirs(out, runs).items():
             which = 0 if part == "corners" else 1
             camp = _campaign(k, which, robust, force_source)
             shutil.rmtree(where, ignore_errors=True)  # a report re-run into its directory starts afresh
@@ -246,8 +245,9 @@ def tuned_comparison(
     fig3_plus: Any = None,
     checkpoint: Callable[[], None] = lambda: None,
     background: Background | None = None,
-) -> tuple[dict[str, Any], dict[str, Any], dict[str, Path]]:
-    """Run the comparison; return the summary section, the fig3 runs by column key and the campaign dirs.
+) -> tuple[dict[str, Any], dict[str, Any], dict[tuple[str, str], Path]]:
+    """Run the comparison; return the summary section, the fig3 runs by column key and the campaign dirs
+    (:func:`campaign_dirs`).
 
     Parameters
     ----------
@@ -314,7 +314,7 @@ def tuned_comparison(
     else:
         fly_campaigns(out, runs, force_source, checkpoint)
     dirs = campaign_dirs(out, runs)
-    data = {tuple(key.split("/")): _read(where) for key, where in dirs.items()}
+    data = {key: _read(where) for key, where in dirs.items()}
     for (k, part), d in data.items():  # the same plants for every controller (same dispersions, same seed)
         ref = data[("paper", part)]
         if not all(np.array_equal(d[f], ref[f]) for f in ("thrust", "drag", "moment")):
